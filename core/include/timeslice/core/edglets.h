@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/core/result.h"
+
+namespace timeslice::core {
+
+/// \brief One edge pixel ("edglet", seed paper ch. 4.3).
+struct Edglet {
+	cv::Point2f position; ///< Pixel centre in image coordinates (x right, y down).
+	float strength = 0.0f; ///< Compass strength: EMD between half-discs, in [0, 1].
+	float orientation = 0.0f; ///< Edge normal angle in radians, [0, pi): the
+	                          ///< direction across which the colour changes.
+};
+
+/// \brief Options of the Compass operator (Ruzon & Tomasi 1999) and of the
+/// strength threshold tau.
+struct EdgletOptions {
+	/// Gaussian sigma of the disc weights, pixels. The disc radius is 3 sigma.
+	double sigma = 1.5;
+	/// Number of half-disc orientations over [0, pi).
+	int orientations = 8;
+	/// Colours in the palette the image is quantised to (CIE Lab k-means).
+	int paletteSize = 12;
+	/// Ground-distance scale gamma of d(i,j) = 1 - exp(-|ci - cj| / gamma), Lab units.
+	double groundDistanceScale = 14.0;
+	/// tau is chosen so that the number of edglets after non-maximum
+	/// suppression lies in [minEdglets, maxEdglets], aiming at targetEdglets.
+	int minEdglets = 2000;
+	int maxEdglets = 20000;
+	int targetEdglets = 8000;
+	/// Absolute floor on tau: weaker responses are never edglets, so uniform
+	/// images give none even if that is below minEdglets.
+	double minStrength = 0.05;
+	/// Seed of the palette's k-means initialisation.
+	unsigned seed = 1;
+
+	Validation validate();
+};
+
+/// \brief Dense Compass response (before non-maximum suppression).
+struct CompassResponse {
+	cv::Mat strength; ///< CV_32F, max over orientations of the EMD, [0, 1].
+	cv::Mat orientation; ///< CV_32F, normal angle of the maximum, radians [0, pi).
+};
+
+/// \brief Edglets of one image and the threshold that produced them.
+struct EdgletSet {
+	std::vector<Edglet> edglets; ///< Row-major order of their pixels.
+	CompassResponse response; ///< The dense response they were taken from.
+	float threshold = 0.0f; ///< The tau that was applied.
+};
+
+/// \brief Runs the Compass operator on a colour image.
+/// \param[in] bgr CV_8UC3 image.
+/// \retval ErrorCode::InvalidArgument Empty or not CV_8UC3, or invalid options.
+Result<CompassResponse> compassOperator(const cv::Mat &bgr, const EdgletOptions &options);
+
+/// \brief Compass operator, non-maximum suppression along the normal, and tau.
+/// \context Deterministic for a given image and options, whatever the thread count.
+Result<EdgletSet> detectEdglets(const cv::Mat &bgr, const EdgletOptions &options);
+
+} // namespace timeslice::core

@@ -1,0 +1,69 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/core/auction.h"
+#include "timeslice/core/constraints.h"
+#include "timeslice/core/edglets.h"
+#include "timeslice/core/result.h"
+
+namespace timeslice::core {
+
+/// \brief Options of edglet matching (seed paper eq. 4.1-4.2).
+///
+/// Cost of matching e_i to e'_j in outer iteration k:
+///   C = D(|H_{k-1} e_i - e'_j|) * |S_i - S'_j|,  D(x) = a / (1 + exp(-b x)).
+/// Each e_i also has a virtual occluded partner of cost
+///   occlusionCost * occlusionDecay^k.
+struct MatchingOptions {
+	double a = 1.0; ///< Upper bound of the distance term D.
+	double b = 0.15; ///< Slope of D, per pixel.
+	/// Candidates e'_j lie within this radius (pixels) of the predicted
+	/// position H_{k-1} e_i; the radius shrinks by radiusDecay per iteration.
+	float searchRadius = 40.0f;
+	float radiusDecay = 0.6f;
+	float minSearchRadius = 6.0f;
+	/// At most this many candidates per edglet (the cheapest ones).
+	int maxCandidates = 12;
+	double occlusionCost = 0.6;
+	double occlusionDecay = 0.8;
+	/// Weight of the orientation difference added to the descriptor distance
+	/// (0 disables): |S - S'| + w * (1 - |cos(theta - theta')|).
+	double orientationWeight = 0.3;
+	AuctionOptions auction;
+
+	Validation validate();
+};
+
+/// \brief Inputs of one matching round, A's edglets to B's.
+struct MatchingInput {
+	const std::vector<Edglet> *edgletsA = nullptr;
+	const cv::Mat *descriptorsA = nullptr; ///< Rows = edgletsA, CV_32F.
+	const std::vector<Edglet> *edgletsB = nullptr;
+	const cv::Mat *descriptorsB = nullptr;
+	/// Predicted position of each A edglet in B (H_{k-1} e_i); empty means identity.
+	std::vector<cv::Point2f> predictedInB;
+	int iteration = 0; ///< k, 0-based.
+	const Constraints *constraints = nullptr; ///< May be null.
+};
+
+/// \brief Result of one matching round.
+struct EdgletMatches {
+	std::vector<int> targetOfSource; ///< Index into edgletsB, or -1 for occluded.
+	double totalCost = 0.0;
+	int matched = 0;
+};
+
+/// \brief Builds the sparse assignment problem and solves it by auction.
+/// \context Deterministic, whatever the thread count.
+Result<EdgletMatches> matchEdglets(const MatchingInput &input, const MatchingOptions &options);
+
+/// \brief The sparse problem matchEdglets() solves, for tests and benchmarks.
+Result<AssignmentProblem> buildMatchingProblem(const MatchingInput &input,
+                                               const MatchingOptions &options);
+
+} // namespace timeslice::core

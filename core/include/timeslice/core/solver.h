@@ -1,0 +1,102 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/core/constraints.h"
+#include "timeslice/core/diffusion.h"
+#include "timeslice/core/edglets.h"
+#include "timeslice/core/matching.h"
+#include "timeslice/core/result.h"
+#include "timeslice/core/shape_context.h"
+#include "timeslice/core/superpixels.h"
+#include "timeslice/core/translets.h"
+
+namespace timeslice::core {
+
+/// \brief Solver presets.
+enum class Preset {
+	Perceptual, ///< The seed paper's chapter 4 as written.
+	Hybrid, ///< Perceptual, then a dense variational refinement.
+	Flow, ///< OpenCV DIS optical flow: baseline and fallback.
+};
+
+/// The preset used when none is named.
+inline constexpr Preset kDefaultPreset = Preset::Hybrid;
+
+std::string_view presetName(Preset preset);
+Result<Preset> parsePreset(std::string_view name);
+
+/// \brief Everything the correspondence solver can be told.
+struct SolverOptions {
+	Preset preset = kDefaultPreset;
+	EdgletOptions edglets;
+	SegmentationOptions segmentation;
+	ShapeContextOptions shapeContext;
+	MatchingOptions matching;
+	TransletOptions translets;
+	DiffusionOptions diffusion;
+	/// Outer iterations of match -> translets -> merge -> field (ch. 4.2).
+	int outerIterations = 3;
+	/// Forward-backward consistency tolerance for the validity mask, pixels.
+	float consistencyTolerance = 1.5f;
+	/// Hybrid: variational refinement (OpenCV VariationalRefinement).
+	int refinementIterations = 5;
+	float refinementAlpha = 20.0f;
+	float refinementDelta = 5.0f;
+	float refinementGamma = 10.0f;
+
+	/// Options of a preset with documented defaults.
+	static SolverOptions forPreset(Preset preset);
+	Validation validate();
+};
+
+/// \brief Dense correspondence in both directions.
+struct FieldPair {
+	cv::Mat flowAToB; ///< CV_32FC2 on A's grid: A(p) ~ B(p + d(p)).
+	cv::Mat flowBToA; ///< CV_32FC2 on B's grid.
+	cv::Mat validA; ///< CV_8U on A's grid: 255 where consistent, 0 occluded / unsure.
+	cv::Mat validB; ///< CV_8U on B's grid.
+};
+
+/// \brief Statistics of one solve, for logs and benchmarks.
+struct SolveStats {
+	int edgletsA = 0, edgletsB = 0;
+	int segmentsA = 0, segmentsB = 0;
+	int matchedAToB = 0, matchedBToA = 0;
+	int transletsAToB = 0, transletsBToA = 0;
+};
+
+/// \brief Progress callback: stage name and fraction done in [0, 1].
+/// Returning false cancels the solve (ErrorCode::Cancelled).
+using ProgressCallback = std::function<bool(std::string_view stage, double fraction)>;
+
+/// \brief The perceptual correspondence solver (seed paper ch. 4).
+class CorrespondenceSolver
+{
+public:
+	/// \retval ErrorCode::InvalidArgument The options do not validate.
+	static Result<std::unique_ptr<CorrespondenceSolver>> create(const SolverOptions &options);
+
+	/// \brief Solves the fields between \p a and \p b (CV_8UC3, same size).
+	/// Uniform or identical images give a zero field.
+	/// \context Deterministic for given inputs and options, whatever the thread count.
+	Result<FieldPair> solve(const cv::Mat &a, const cv::Mat &b,
+	                        const Constraints &constraints = {},
+	                        const ProgressCallback &progress = {},
+	                        SolveStats *stats = nullptr) const;
+
+	const SolverOptions &options() const { return options_; }
+
+private:
+	explicit CorrespondenceSolver(const SolverOptions &options) : options_(options) {}
+	SolverOptions options_;
+};
+
+} // namespace timeslice::core

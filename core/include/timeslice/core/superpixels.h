@@ -1,0 +1,46 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/core/edglets.h"
+#include "timeslice/core/result.h"
+
+namespace timeslice::core {
+
+/// \brief Options of the homogeneous-region decomposition (seed paper ch. 4.4).
+struct SegmentationOptions {
+	/// Felzenszwalb-Huttenlocher parameters (OpenCV ximgproc GraphSegmentation).
+	double sigma = 0.8;
+	float k = 300.0f;
+	int minSize = 50;
+	/// The segmentation runs on an image downscaled so its longer side is at
+	/// most this many pixels (labels are upsampled back); 0 = full size.
+	int maxWorkingSize = 640;
+	/// Segments with fewer edglets than this are merged into neighbours.
+	int minEdgletsPerSegment = 4;
+
+	Validation validate();
+};
+
+/// \brief A partition of the image into segments that together cover it.
+struct Segmentation {
+	cv::Mat labels; ///< CV_32S, values 0 .. count-1, every pixel labelled.
+	int count = 0;
+	/// For each segment, the indices (into the EdgletSet) of its edglets.
+	std::vector<std::vector<int>> edgletsOfSegment;
+	/// Symmetric adjacency: neighbours[i] lists the segments sharing a border with i, sorted.
+	std::vector<std::vector<int>> neighbours;
+};
+
+/// \brief FH superpixels combined with the edglets: segments with fewer than
+/// minEdgletsPerSegment edglets are merged into spatial neighbours (the one
+/// with the longest shared border, ties broken by the smaller label).
+/// An image with no edglets at all gives a single segment.
+Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
+                                  const SegmentationOptions &options);
+
+} // namespace timeslice::core

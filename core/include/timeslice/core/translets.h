@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/core/result.h"
+#include "timeslice/core/superpixels.h"
+
+namespace timeslice::core {
+
+/// \brief Transformation model of a translet (seed paper ch. 4.6).
+enum class TransformModel {
+	Similarity, ///< 4 dof, estimateAffinePartial2D.
+	Affine, ///< 6 dof, estimateAffine2D.
+	Perspective, ///< 8 dof, findHomography.
+};
+
+/// \brief Options of translet estimation and merging (ch. 4.6-4.7).
+struct TransletOptions {
+	TransformModel model = TransformModel::Affine;
+	/// RANSAC inlier threshold, pixels of reprojection error.
+	double ransacThreshold = 2.0;
+	int ransacIterations = 500;
+	/// RANSAC seed; the same seed gives the same transforms.
+	unsigned seed = 1;
+	/// A translet needs at least this many inlier matches to own a transform;
+	/// otherwise it is marked invalid and its motion is filled by diffusion.
+	int minInliers = 4;
+	/// Merging: neighbours whose transforms differ by less than this (mean
+	/// displacement difference over the union of both supports, pixels) are
+	/// merged greedily, most similar first. Lowered per outer iteration by
+	/// mergeThresholdDecay, not below mergeThresholdMin.
+	double mergeThreshold = 3.0;
+	double mergeThresholdDecay = 0.6;
+	double mergeThresholdMin = 0.5;
+
+	Validation validate();
+};
+
+/// \brief A segment (or union of merged segments) with its edglets and
+/// the transform from its A-pixels to B.
+struct Translet {
+	std::vector<int> segments; ///< Segment labels of its spatial support.
+	std::vector<int> edglets; ///< Indices of A's edglets inside the support that have a match.
+	std::vector<int> inliers; ///< Subset of edglets that are RANSAC inliers.
+	cv::Matx33d bFromA = cv::Matx33d::eye(); ///< Homogeneous transform, A pixels -> B pixels.
+	bool valid = false; ///< False when too few inliers to estimate bFromA.
+};
+
+/// \brief The partition of A into translets.
+struct TransletSet {
+	std::vector<Translet> translets;
+	std::vector<int> transletOfSegment; ///< Segment label -> translet index.
+};
+
+/// \brief One translet per segment, transforms estimated with RANSAC from the
+/// matched edglets (pointsA[i] -> pointsB[i]; matched[i] false = occluded).
+Result<TransletSet> estimateTranslets(const Segmentation &segmentation,
+                                      const std::vector<cv::Point2f> &pointsA,
+                                      const std::vector<cv::Point2f> &pointsB,
+                                      const std::vector<bool> &matched,
+                                      const TransletOptions &options);
+
+/// \brief Greedy merging of similarly transformed neighbouring translets
+/// (ch. 4.7) until no neighbouring pair is closer than \p threshold; merged
+/// translets are re-estimated with RANSAC. Returns the number of merges.
+Result<int> mergeTranslets(TransletSet &translets, const Segmentation &segmentation,
+                           const std::vector<cv::Point2f> &pointsA,
+                           const std::vector<cv::Point2f> &pointsB, double threshold,
+                           const TransletOptions &options);
+
+/// \brief Dense field d(p) = H_t p - p (eq. 4.3), CV_32FC2 on A's grid, and
+/// the mask of pixels whose translet is valid (CV_8U, 255 = valid).
+struct DenseField {
+	cv::Mat flow; ///< CV_32FC2, pixels; 0 where invalid.
+	cv::Mat known; ///< CV_8U, 255 where a valid translet defined the vector.
+};
+DenseField denseFieldFromTranslets(const TransletSet &translets, const Segmentation &segmentation);
+
+} // namespace timeslice::core

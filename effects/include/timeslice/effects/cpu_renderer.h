@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/core/result.h"
+
+namespace timeslice::effects {
+
+/// \brief Options of the interpolation renderer (seed paper ch. 5).
+struct RenderOptions {
+	/// Half-width (pixels) of the central differences used for div(d) in the
+	/// connectedness c = 1 - div(d)^2; > 1 gives the "slightly larger support".
+	int connectednessRadius = 2;
+	/// Floor on the connectedness so a pixel covered only by stretched
+	/// triangles still shows the image rather than black.
+	float minConnectedness = 0.02f;
+	/// Feathering (ch. 5.3): pixels where the warped motion changes by more
+	/// than featherThreshold pixels between neighbours get a 3x3 low-pass.
+	bool feather = true;
+	float featherThreshold = 2.0f;
+
+	core::Validation validate();
+};
+
+/// \brief One image to warp into the output, with its displacement already
+/// scaled to the output position (alpha * d in eq. 5.1) and its blend weight.
+struct WarpLayer {
+	cv::Mat image; ///< CV_8UC3.
+	cv::Mat displacement; ///< CV_32FC2 on the image's grid, pixels; finite.
+	float weight = 0.0f; ///< Blend weight alpha_i; the weights of all layers sum to 1.
+};
+
+/// \brief Forward-warps each layer's per-pixel triangle mesh by its
+/// displacement (z-buffer: larger motion magnitude in front), weights it by
+/// connectedness times its blend weight, and blends (eq. 5.4-5.5 generalised
+/// to N images). Output CV_8UC3.
+/// \retval core::ErrorCode::InvalidArgument Sizes differ, NaN displacement,
+///         weights negative or not summing to 1 (within 1e-4).
+/// \context Deterministic, whatever the thread count.
+core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
+                                   const RenderOptions &options = {});
+
+/// \brief Two-image interpolation at \p alpha in [0, 1] (eq. 5.4): A warped by
+/// alpha * flowAToB with weight 1 - alpha, B by (1 - alpha) * flowBToA with
+/// weight alpha. NaN field entries are treated as zero motion with zero
+/// connectedness.
+core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
+                                      const cv::Mat &flowBToA, float alpha,
+                                      const RenderOptions &options = {});
+
+/// \brief Connectedness c = 1 - div(d)^2 clamped to [0, 1] (eq. 5.3), CV_32F.
+cv::Mat connectedness(const cv::Mat &displacement, int radius);
+
+} // namespace timeslice::effects

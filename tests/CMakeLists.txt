@@ -1,0 +1,24 @@
+# SPDX-License-Identifier: Apache-2.0
+# Copyright (C) 2026 The Timeslice authors
+find_package(GTest REQUIRED)
+
+# Real footage lives outside the repository; tests find it through
+# TIMESLICE_DATA and skip, saying so, when it is absent.
+if(DEFINED ENV{TIMESLICE_DATA})
+  set(TS_TEST_DATA_DIR "$ENV{TIMESLICE_DATA}" CACHE PATH "Folder with the evaluation data sets")
+else()
+  set(TS_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder with the evaluation data sets")
+endif()
+
+add_library(timeslice_test_support INTERFACE)
+target_include_directories(timeslice_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
+foreach(module core effects app)
+  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+  foreach(src ${tests})
+    get_filename_component(name ${src} NAME_WE)
+    string(REGEX REPLACE "_test$" "" name ${name})
+    timeslice_add_test(${module} ${name} ${src}
+      LINK_LIBS timeslice_core timeslice_effects timeslice_test_support)
+  endforeach()
+endforeach()

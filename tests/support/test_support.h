@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// Shared helpers for the test suites: where the real footage is, and
+// synthetic images with known motion.
+#pragma once
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace timeslice::test {
+
+/// Folder with the evaluation data sets (TIMESLICE_DATA), or empty if absent.
+inline std::filesystem::path dataDir()
+{
+	const char *env = std::getenv("TIMESLICE_DATA");
+	if (!env || !*env)
+		return {};
+	std::filesystem::path dir(env);
+	return std::filesystem::is_directory(dir) ? dir : std::filesystem::path {};
+}
+
+/// Debian opencv-doc's sample data, or empty if not installed.
+inline std::filesystem::path opencvSamples()
+{
+	std::filesystem::path dir("/usr/share/doc/opencv-doc/examples/data");
+	return std::filesystem::exists(dir / "rubberwhale1.png") ? dir : std::filesystem::path {};
+}
+
+/// A colourful textured image with sharp-edged shapes: smooth random colour
+/// noise plus filled rectangles and circles. Deterministic for a seed.
+inline cv::Mat texturedImage(cv::Size size, unsigned seed, int shapes = 12)
+{
+	cv::RNG rng(seed);
+	cv::Mat noise(size.height / 8 + 2, size.width / 8 + 2, CV_8UC3);
+	rng.fill(noise, cv::RNG::UNIFORM, cv::Scalar::all(40), cv::Scalar::all(215));
+	cv::Mat image;
+	cv::resize(noise, image, size, 0, 0, cv::INTER_CUBIC);
+	for (int i = 0; i < shapes; ++i) {
+		cv::Scalar colour(rng.uniform(0, 255), rng.uniform(0, 255), rng.uniform(0, 255));
+		cv::Point c(rng.uniform(0, size.width), rng.uniform(0, size.height));
+		int r = rng.uniform(size.width / 30 + 3, size.width / 8 + 6);
+		if (i % 2)
+			cv::circle(image, c, r, colour, cv::FILLED, cv::LINE_8);
+		else
+			cv::rectangle(image, c - cv::Point(r, r / 2), c + cv::Point(r, r / 2),
+			              colour, cv::FILLED, cv::LINE_8);
+	}
+	return image;
+}
+
+/// Samples \p image at p + flow(p) (bilinear, border replicated): if flow is
+/// the field from the result R to the image I, then R(p) = I(p + flow(p)).
+inline cv::Mat sampleAlong(const cv::Mat &image, const cv::Mat &flow)
+{
+	cv::Mat map(flow.size(), CV_32FC2);
+	for (int y = 0; y < flow.rows; ++y)
+		for (int x = 0; x < flow.cols; ++x) {
+			cv::Vec2f d = flow.at<cv::Vec2f>(y, x);
+			map.at<cv::Vec2f>(y, x) = cv::Vec2f(x + d[0], y + d[1]);
+		}
+	cv::Mat out;
+	cv::remap(image, out, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+	return out;
+}
+
+/// A constant field.
+inline cv::Mat constantField(cv::Size size, float u, float v)
+{
+	return cv::Mat(size, CV_32FC2, cv::Scalar(u, v));
+}
+
+} // namespace timeslice::test
