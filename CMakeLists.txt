@@ -21,10 +21,7 @@ include(TimesliceHelpers)
 
 find_package(OpenCV 4.5 REQUIRED COMPONENTS core imgproc imgcodecs video ximgproc calib3d)
 find_package(OpenImageIO REQUIRED)
-find_package(CLI11 QUIET)
-if(NOT CLI11_FOUND AND EXISTS /usr/include/CLI/CLI.hpp)
-  add_library(CLI11::CLI11 INTERFACE IMPORTED)
-endif()
+find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
 

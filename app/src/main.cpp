@@ -1,9 +1,38 @@
 // SPDX-License-Identifier: Apache-2.0
 // Copyright (C) 2026 The Timeslice authors
+//
+// timeslice: the command-line front end of the Timeslice studio.
 #include <cstdio>
+#include <vector>
 
-int main()
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+
+int main(int argc, char **argv)
 {
-	std::puts("timeslice");
-	return 0;
+	CLI::App app { "Timeslice: perception-based image interpolation (Stich, Linz, Wallraven, "
+		       "Magnor).\nSolves dense perceptual correspondence fields between images and "
+		       "renders in-between frames.\n\nExamples:\n"
+		       "  timeslice field a.png b.png -o a_to_b.flo --visualize a_to_b.png\n"
+		       "  timeslice interpolate a.png b.png --t 0.5 -o middle.png\n"
+		       "  timeslice interpolate a.png b.png --frames 7 -o inbetweens/\n"
+		       "  timeslice eval ../shared/data --sets middlebury-other,templering-1" };
+	app.require_subcommand(1);
+	app.set_version_flag("--version", "timeslice 0.1.0");
+
+	std::vector<timeslice::app::Command> commands;
+	commands.push_back(timeslice::app::addFieldCommand(app));
+	commands.push_back(timeslice::app::addInterpolateCommand(app));
+	commands.push_back(timeslice::app::addEvalCommand(app));
+
+	try {
+		app.parse(argc, argv);
+	} catch (const CLI::ParseError &e) {
+		return app.exit(e);
+	}
+	for (const auto &command : commands)
+		if (command.parser->parsed())
+			return command.run();
+	return 1;
 }

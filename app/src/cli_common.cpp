@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "cli_common.h"
+
+#include <cstdio>
+
+#include "timeslice/core/image_io.h"
+
+namespace timeslice::app {
+
+void addSolveOptions(CLI::App &cmd, SolveArgs &args)
+{
+	cmd.add_option("--preset", args.preset,
+	               "Correspondence solver: 'perceptual' (the paper's chapter 4 as written), "
+	               "'hybrid' (perceptual refined by a dense variational step) or 'flow' "
+	               "(OpenCV DIS optical flow, the baseline)")
+	        ->check(CLI::IsMember({ "perceptual", "hybrid", "flow" }))
+	        ->capture_default_str();
+	cmd.add_option("--constraints", args.constraints,
+	               "YAML file of user corrections: corresponding regions of A and B that "
+	               "restrict the edglet matches")
+	        ->check(CLI::ExistingFile);
+	cmd.add_option("--threads", args.threads,
+	               "Worker threads (0 = all cores); output is the "
+	               "same for any count")
+	        ->check(CLI::Range(0, 256))
+	        ->capture_default_str();
+	cmd.add_flag("-q,--quiet", args.quiet, "No progress on stderr");
+}
+
+void applyThreads(int threads)
+{
+	cv::setNumThreads(threads > 0 ? threads : -1);
+}
+
+core::Result<SolverSetup> makeSolver(const SolveArgs &args)
+{
+	auto preset = core::parsePreset(args.preset);
+	if (!preset)
+		return std::unexpected(preset.error());
+	SolverSetup setup;
+	auto solver = core::CorrespondenceSolver::create(core::SolverOptions::forPreset(*preset));
+	if (!solver)
+		return std::unexpected(solver.error());
+	setup.solver = std::move(*solver);
+	if (!args.constraints.empty()) {
+		auto constraints = core::readConstraints(args.constraints);
+		if (!constraints)
+			return std::unexpected(constraints.error());
+		setup.constraints = std::move(*constraints);
+	}
+	return setup;
+}
+
+core::Result<std::pair<cv::Mat, cv::Mat>> readPair(const std::filesystem::path &a,
+                                                   const std::filesystem::path &b)
+{
+	auto imageA = core::readImage(a);
+	if (!imageA)
+		return std::unexpected(imageA.error());
+	auto imageB = core::readImage(b);
+	if (!imageB)
+		return std::unexpected(imageB.error());
+	if (auto ok = core::checkPair(*imageA, *imageB, a.string(), b.string()); !ok)
+		return std::unexpected(ok.error());
+	return std::make_pair(std::move(*imageA), std::move(*imageB));
+}
+
+core::ProgressCallback stderrProgress(bool quiet, std::string prefix)
+{
+	if (quiet)
+		return {};
+	return [prefix](std::string_view stage, double fraction) {
+		std::fprintf(stderr, "%s%-34.*s %3d%%\n", prefix.c_str(),
+		             static_cast<int>(stage.size()), stage.data(),
+		             static_cast<int>(fraction * 100.0 + 0.5));
+		return true;
+	};
+}
+
+int fail(const core::Error &error)
+{
+	return fail(error.message);
+}
+
+int fail(const std::string &message)
+{
+	std::fprintf(stderr, "timeslice: error: %s\n", message.c_str());
+	return 1;
+}
+
+} // namespace timeslice::app

@@ -1,0 +1,24 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The timeslice subcommands: each registers its options on the parser and
+// returns a function that runs it once the command line is parsed.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace timeslice::app {
+
+/// A registered subcommand and what runs it; run returns the exit code.
+struct Command {
+	CLI::App *parser = nullptr;
+	std::function<int()> run;
+};
+
+Command addFieldCommand(CLI::App &app);
+Command addInterpolateCommand(CLI::App &app);
+Command addEvalCommand(CLI::App &app);
+
+} // namespace timeslice::app

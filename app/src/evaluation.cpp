@@ -1,0 +1,282 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "evaluation.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "timeslice/core/solver.h"
+#include "timeslice/effects/cpu_renderer.h"
+
+namespace timeslice::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<fs::path> sortedSubfolders(const fs::path &dir)
+{
+	std::vector<fs::path> out;
+	std::error_code ec;
+	for (const auto &entry : fs::directory_iterator(dir, ec))
+		if (entry.is_directory())
+			out.push_back(entry.path());
+	std::sort(out.begin(), out.end());
+	return out;
+}
+
+/// Triplet folders <set>/<case>/{a, b, truth} with t = 0.5.
+EvalSet tripletSet(const fs::path &root, const std::string &name, const std::string &description,
+                   const char *a, const char *b, const char *truth)
+{
+	EvalSet set { name, description, {} };
+	for (const fs::path &dir : sortedSubfolders(root))
+		if (fs::exists(dir / a) && fs::exists(dir / b) && fs::exists(dir / truth))
+			set.cases.push_back({ dir.filename().string(),
+			                      dir / a,
+			                      dir / b,
+			                      { { 0.5, dir / truth } } });
+	return set;
+}
+
+std::string numbered(const char *pattern, int n)
+{
+	char buf[64];
+	std::snprintf(buf, sizeof(buf), pattern, n);
+	return buf;
+}
+
+/// A sequence of numbered frames with every \p step -th kept: the frames
+/// between two kept ones are held out at t = i / step.
+EvalSet keyframeSet(const fs::path &dir, const std::string &name, const std::string &description,
+                    const char *pattern, int first, int step)
+{
+	EvalSet set { name, description, {} };
+	for (int k = first; fs::exists(dir / numbered(pattern, k + step)); k += step) {
+		EvalCase c { numbered(pattern, k),
+			     dir / numbered(pattern, k),
+			     dir / numbered(pattern, k + step),
+			     {} };
+		for (int i = 1; i < step; ++i)
+			c.heldOut.push_back(
+			        { static_cast<double>(i) / step, dir / numbered(pattern, k + i) });
+		set.cases.push_back(std::move(c));
+	}
+	return set;
+}
+
+/// Views on a ring or line: view k rebuilt from k - d and k + d.
+EvalSet heldOutViewSet(const fs::path &dir, const std::string &name, const std::string &description,
+                       const char *pattern, int first, int last, int d)
+{
+	EvalSet set { name, description, {} };
+	for (int k = first + d; k + d <= last; ++k) {
+		const fs::path a = dir / numbered(pattern, k - d),
+		               b = dir / numbered(pattern, k + d),
+		               truth = dir / numbered(pattern, k);
+		if (fs::exists(a) && fs::exists(b) && fs::exists(truth))
+			set.cases.push_back({ numbered(pattern, k), a, b, { { 0.5, truth } } });
+	}
+	return set;
+}
+
+} // namespace
+
+std::vector<std::string> knownSetNames()
+{
+	return { "middlebury-other",   "davis-triplets",    "ucf101-triplets", "vimeo-septuplets",
+		 "davis-selfie-k3",    "templering-1",      "templering-2",    "middlebury2006-2-4",
+		 "middlebury2006-1-5", "middlebury2006-0-6" };
+}
+
+std::vector<EvalSet> discoverSets(const fs::path &root)
+{
+	std::vector<EvalSet> sets;
+	sets.push_back(tripletSet(root / "middlebury-other", "middlebury-other",
+	                          "Middlebury flow, frame10i11 from frame10/11", "frame10.png",
+	                          "frame11.png", "frame10i11.png"));
+	sets.push_back(tripletSet(root / "davis-triplets", "davis-triplets",
+	                          "DAVIS, frame10i11 from frame10/11", "frame10.png", "frame11.png",
+	                          "frame10i11.png"));
+	sets.push_back(tripletSet(root / "ucf101-triplets", "ucf101-triplets",
+	                          "UCF101, frame1 from frame0/2", "frame0.png", "frame2.png",
+	                          "frame1.png"));
+	sets.push_back(tripletSet(root / "vimeo-septuplets" / "00001", "vimeo-septuplets",
+	                          "Vimeo-90K, im4 from im3/5", "im3.png", "im5.png", "im4.png"));
+	sets.push_back(keyframeSet(root / "davis-selfie", "davis-selfie-k3",
+	                           "DAVIS selfie, every 3rd frame kept, 2 rebuilt between",
+	                           "%03d.png", 0, 3));
+	sets.push_back(heldOutViewSet(root / "templering", "templering-1",
+	                              "temple ring, view k from k-1 and k+1", "templeR%04d.png", 1,
+	                              47, 1));
+	sets.push_back(heldOutViewSet(root / "templering", "templering-2",
+	                              "temple ring, view k from k-2 and k+2", "templeR%04d.png", 1,
+	                              47, 2));
+	for (int d : { 1, 2, 3 }) {
+		EvalSet set = heldOutViewSet(
+		        root / "middlebury2006-7views",
+		        numbered("middlebury2006-%d-", 3 - d) + std::to_string(3 + d),
+		        "Middlebury 2006, view3 from views " + std::to_string(3 - d) + " and " +
+		                std::to_string(3 + d),
+		        "view%d.png", 3 - d, 3 + d, d);
+		sets.push_back(std::move(set));
+	}
+	std::erase_if(sets, [](const EvalSet &s) { return s.cases.empty(); });
+	return sets;
+}
+
+namespace {
+
+cv::Mat toGrey(const cv::Mat &bgr)
+{
+	cv::Mat g;
+	cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+	return g;
+}
+
+/// (1 - t) A + t B.
+class BlendMethod : public Method
+{
+public:
+	std::string name() const override { return "blend"; }
+	core::Result<void> prepare(const cv::Mat &a, const cv::Mat &b) override
+	{
+		a_ = a;
+		b_ = b;
+		return {};
+	}
+	core::Result<cv::Mat> render(double t) override
+	{
+		cv::Mat out;
+		cv::addWeighted(a_, 1.0 - t, b_, t, 0.0, out);
+		return out;
+	}
+
+private:
+	cv::Mat a_, b_;
+};
+
+/// The protocol's optical-flow peers: flow in both directions, the linear
+/// approximation F_t->A = -t F_A->B, F_t->B = -(1 - t) F_B->A, backward
+/// warping of both images and (1 - t, t) blending.
+class FlowPeer : public Method
+{
+public:
+	enum class Kind { Dis, Farneback };
+	explicit FlowPeer(Kind kind) : kind_(kind) {}
+	std::string name() const override { return kind_ == Kind::Dis ? "dis" : "farneback"; }
+
+	core::Result<void> prepare(const cv::Mat &a, const cv::Mat &b) override
+	{
+		a_ = a;
+		b_ = b;
+		const cv::Mat ga = toGrey(a), gb = toGrey(b);
+		flowAB_ = flow(ga, gb);
+		flowBA_ = flow(gb, ga);
+		return {};
+	}
+
+	core::Result<cv::Mat> render(double t) override
+	{
+		cv::Mat wa = warp(a_, flowAB_, -t), wb = warp(b_, flowBA_, -(1.0 - t));
+		cv::Mat out;
+		cv::addWeighted(wa, 1.0 - t, wb, t, 0.0, out);
+		return out;
+	}
+
+private:
+	cv::Mat flow(const cv::Mat &from, const cv::Mat &to) const
+	{
+		cv::Mat f;
+		if (kind_ == Kind::Dis) {
+			cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)
+			        ->calc(from, to, f);
+		} else {
+			cv::calcOpticalFlowFarneback(from, to, f, 0.5, 5, 15, 5, 7, 1.5, 0);
+		}
+		return f;
+	}
+
+	static cv::Mat warp(const cv::Mat &image, const cv::Mat &flow, double scale)
+	{
+		cv::Mat map(flow.size(), CV_32FC2);
+		for (int y = 0; y < flow.rows; ++y) {
+			const cv::Vec2f *f = flow.ptr<cv::Vec2f>(y);
+			cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
+			for (int x = 0; x < flow.cols; ++x)
+				m[x] = cv::Vec2f(static_cast<float>(x + scale * f[x][0]),
+				                 static_cast<float>(y + scale * f[x][1]));
+		}
+		cv::Mat out;
+		cv::remap(image, out, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+		return out;
+	}
+
+	Kind kind_;
+	cv::Mat a_, b_, flowAB_, flowBA_;
+};
+
+/// A solver preset rendered by the CPU renderer of ch. 5.
+class SolverMethod : public Method
+{
+public:
+	explicit SolverMethod(std::unique_ptr<core::CorrespondenceSolver> solver)
+	    : solver_(std::move(solver))
+	{}
+	std::string name() const override
+	{
+		return std::string(core::presetName(solver_->options().preset));
+	}
+	core::Result<void> prepare(const cv::Mat &a, const cv::Mat &b) override
+	{
+		a_ = a;
+		b_ = b;
+		auto fields = solver_->solve(a, b);
+		if (!fields)
+			return std::unexpected(fields.error());
+		fields_ = std::move(*fields);
+		return {};
+	}
+	core::Result<cv::Mat> render(double t) override
+	{
+		return effects::interpolatePair(a_, b_, fields_.flowAToB, fields_.flowBToA,
+		                                static_cast<float>(t));
+	}
+
+private:
+	std::unique_ptr<core::CorrespondenceSolver> solver_;
+	cv::Mat a_, b_;
+	core::FieldPair fields_;
+};
+
+} // namespace
+
+std::vector<std::string> knownMethodNames()
+{
+	return { "blend", "dis", "farneback", "perceptual", "hybrid", "flow" };
+}
+
+core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name)
+{
+	if (name == "blend")
+		return std::make_unique<BlendMethod>();
+	if (name == "dis")
+		return std::make_unique<FlowPeer>(FlowPeer::Kind::Dis);
+	if (name == "farneback")
+		return std::make_unique<FlowPeer>(FlowPeer::Kind::Farneback);
+	auto preset = core::parsePreset(name);
+	if (!preset)
+		return core::makeError(
+		        core::ErrorCode::InvalidArgument,
+		        "unknown method '" + name +
+		                "' (choose blend, dis, farneback, perceptual, hybrid, flow)");
+	auto solver = core::CorrespondenceSolver::create(core::SolverOptions::forPreset(*preset));
+	if (!solver)
+		return std::unexpected(solver.error());
+	return std::make_unique<SolverMethod>(std::move(*solver));
+}
+
+} // namespace timeslice::app

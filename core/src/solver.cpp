@@ -1,0 +1,384 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/core/solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "timeslice/core/image_io.h"
+
+namespace timeslice::core {
+
+std::string_view presetName(Preset preset)
+{
+	switch (preset) {
+	case Preset::Perceptual:
+		return "perceptual";
+	case Preset::Hybrid:
+		return "hybrid";
+	case Preset::Flow:
+		return "flow";
+	}
+	return "unknown";
+}
+
+Result<Preset> parsePreset(std::string_view name)
+{
+	for (Preset p : { Preset::Perceptual, Preset::Hybrid, Preset::Flow })
+		if (presetName(p) == name)
+			return p;
+	return makeError(ErrorCode::InvalidArgument,
+	                 "unknown preset '" + std::string(name) +
+	                         "' (choose perceptual, hybrid or flow)");
+}
+
+SolverOptions SolverOptions::forPreset(Preset preset)
+{
+	SolverOptions options;
+	options.preset = preset;
+	return options;
+}
+
+namespace {
+
+void merge(Validation &into, Validation part, const char *what)
+{
+	if (part.validity == Validity::Valid)
+		return;
+	if (part.validity == Validity::Invalid || into.validity == Validity::Valid)
+		into.validity = part.validity;
+	into.message += std::string(what) + ": " + part.message + " ";
+}
+
+} // namespace
+
+Validation SolverOptions::validate()
+{
+	Validation v;
+	merge(v, edglets.validate(), "edglets");
+	merge(v, segmentation.validate(), "segmentation");
+	merge(v, shapeContext.validate(), "shapeContext");
+	merge(v, matching.validate(), "matching");
+	merge(v, translets.validate(), "translets");
+	merge(v, diffusion.validate(), "diffusion");
+	Validation own;
+	if (outerIterations < 1 || outerIterations > 10) {
+		own.validity = Validity::Invalid;
+		own.message += "outerIterations must be in [1, 10]; ";
+	}
+	if (!(consistencyTolerance > 0.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "consistencyTolerance must be > 0; ";
+	}
+	if (refinementIterations < 0 || !(refinementAlpha >= 0.0f) || !(refinementDelta >= 0.0f) ||
+	    !(refinementGamma >= 0.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "refinement parameters must be >= 0; ";
+	}
+	merge(v, own, "solver");
+	return v;
+}
+
+Result<std::unique_ptr<CorrespondenceSolver>>
+CorrespondenceSolver::create(const SolverOptions &options)
+{
+	SolverOptions copy = options;
+	Validation v = copy.validate();
+	if (!v.ok())
+		return makeError(ErrorCode::InvalidArgument,
+		                 "invalid solver options: " + v.message);
+	return std::unique_ptr<CorrespondenceSolver>(new CorrespondenceSolver(copy));
+}
+
+namespace {
+
+/// Per-image preprocessing shared by both directions (ch. 4.3-4.5).
+struct Prepared {
+	cv::Mat image;
+	EdgletSet edglets;
+	Segmentation segmentation;
+	cv::Mat descriptors;
+	std::vector<cv::Point2f> points;
+};
+
+Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
+{
+	Prepared p;
+	p.image = image;
+	auto edglets = detectEdglets(image, options.edglets);
+	if (!edglets)
+		return std::unexpected(edglets.error());
+	p.edglets = std::move(*edglets);
+	auto segmentation = segmentImage(image, p.edglets.edglets, options.segmentation);
+	if (!segmentation)
+		return std::unexpected(segmentation.error());
+	p.segmentation = std::move(*segmentation);
+	auto descriptors = computeShapeContexts(p.edglets.edglets, options.shapeContext);
+	if (!descriptors)
+		return std::unexpected(descriptors.error());
+	p.descriptors = std::move(*descriptors);
+	p.points.reserve(p.edglets.edglets.size());
+	for (const Edglet &e : p.edglets.edglets)
+		p.points.push_back(e.position);
+	return p;
+}
+
+cv::Point2f apply(const cv::Matx33d &h, cv::Point2f p)
+{
+	const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1.0);
+	if (std::abs(q[2]) < 1e-12)
+		return p;
+	return cv::Point2f(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
+}
+
+/// Field from \p from to \p to: the iterated match -> translets -> merge loop
+/// (ch. 4.5-4.7), then the dense field and its diffusion (ch. 4.8).
+///
+/// The paper diffuses inside every round. The next round's matching needs
+/// only H_{k-1} e_i (eq. 4.1), which the translets give directly, so the
+/// dense field is built and diffused once, after the last round; the result
+/// of the last round is the same, at a fraction of the cost.
+Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
+                               const Constraints &constraints, const SolverOptions &options,
+                               int *matchedOut, int *transletsOut)
+{
+	const size_t n = from.points.size();
+	MatchingInput input;
+	input.edgletsA = &from.edglets.edglets;
+	input.descriptorsA = &from.descriptors;
+	input.edgletsB = &to.edglets.edglets;
+	input.descriptorsB = &to.descriptors;
+	input.constraints = constraints.empty() ? nullptr : &constraints;
+
+	std::vector<cv::Point2f> pointsB(n);
+	std::vector<bool> matched(n, false);
+	TransletSet translets;
+	double threshold = options.translets.mergeThreshold;
+
+	for (int k = 0; k < options.outerIterations; ++k) {
+		input.iteration = k;
+		auto matches = matchEdglets(input, options.matching);
+		if (!matches)
+			return std::unexpected(matches.error());
+		int count = 0;
+		for (size_t i = 0; i < n; ++i) {
+			const int j = matches->targetOfSource[i];
+			matched[i] = j >= 0;
+			pointsB[i] = j >= 0 ? to.points[j] : from.points[i];
+			count += j >= 0;
+		}
+		*matchedOut = count;
+
+		auto estimated = estimateTranslets(from.segmentation, from.points, pointsB, matched,
+		                                   options.translets);
+		if (!estimated)
+			return std::unexpected(estimated.error());
+		translets = std::move(*estimated);
+		auto merged = mergeTranslets(translets, from.segmentation, from.points, pointsB,
+		                             threshold, options.translets);
+		if (!merged)
+			return std::unexpected(merged.error());
+		threshold = std::max(options.translets.mergeThresholdMin,
+		                     threshold * options.translets.mergeThresholdDecay);
+
+		// Seed the next round with each edglet's translet transform.
+		input.predictedInB.assign(n, cv::Point2f());
+		for (size_t i = 0; i < n; ++i) {
+			const cv::Point2f p = from.points[i];
+			const int seg =
+			        from.segmentation.labels.at<int>(cvRound(p.y), cvRound(p.x));
+			const Translet &t = translets.translets[translets.transletOfSegment[seg]];
+			input.predictedInB[i] = t.valid ? apply(t.bFromA, p) : p;
+		}
+	}
+	*transletsOut = static_cast<int>(translets.translets.size());
+
+	DenseField dense = denseFieldFromTranslets(translets, from.segmentation);
+
+	// Inlier edglets keep their exact matched motion as boundary values.
+	cv::Mat fixed = cv::Mat::zeros(dense.flow.size(), CV_8U);
+	for (const Translet &t : translets.translets) {
+		if (!t.valid)
+			continue;
+		for (int i : t.inliers) {
+			const cv::Point2f p = from.points[i];
+			const int x = cvRound(p.x), y = cvRound(p.y);
+			dense.flow.at<cv::Vec2f>(y, x) =
+			        cv::Vec2f(pointsB[i].x - p.x, pointsB[i].y - p.y);
+			dense.known.at<uchar>(y, x) = 255;
+			fixed.at<uchar>(y, x) = 255;
+		}
+	}
+	return diffuseField(dense.flow, from.image, fixed, dense.known, options.diffusion);
+}
+
+/// valid(p) = |d_ab(p) + d_ba(p + d_ab(p))| < tolerance.
+cv::Mat consistency(const cv::Mat &flowAB, const cv::Mat &flowBA, float tolerance)
+{
+	cv::Mat map(flowAB.size(), CV_32FC2);
+	for (int y = 0; y < flowAB.rows; ++y) {
+		const cv::Vec2f *d = flowAB.ptr<cv::Vec2f>(y);
+		cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
+		for (int x = 0; x < flowAB.cols; ++x)
+			m[x] = cv::Vec2f(x + d[x][0], y + d[x][1]);
+	}
+	cv::Mat back;
+	cv::remap(flowBA, back, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+	          cv::Scalar(std::nanf(""), std::nanf("")));
+	cv::Mat valid(flowAB.size(), CV_8U);
+	const float tol2 = tolerance * tolerance;
+	for (int y = 0; y < flowAB.rows; ++y) {
+		const cv::Vec2f *d = flowAB.ptr<cv::Vec2f>(y);
+		const cv::Vec2f *b = back.ptr<cv::Vec2f>(y);
+		const cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
+		uchar *v = valid.ptr<uchar>(y);
+		for (int x = 0; x < flowAB.cols; ++x) {
+			const float ex = d[x][0] + b[x][0], ey = d[x][1] + b[x][1];
+			const bool inside = m[x][0] >= 0 && m[x][1] >= 0 &&
+			                    m[x][0] <= flowAB.cols - 1 &&
+			                    m[x][1] <= flowAB.rows - 1;
+			v[x] = inside && ex * ex + ey * ey < tol2 ? 255 : 0;
+		}
+	}
+	return valid;
+}
+
+cv::Mat grey(const cv::Mat &bgr)
+{
+	cv::Mat g;
+	cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+	return g;
+}
+
+cv::Mat disFlow(const cv::Mat &greyA, const cv::Mat &greyB)
+{
+	cv::Ptr<cv::DISOpticalFlow> dis =
+	        cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+	cv::Mat flow;
+	dis->calc(greyA, greyB, flow);
+	return flow;
+}
+
+/// Hybrid: the perceptual field refined by OpenCV's variational refinement
+/// (data + gradient constancy, smoothness). Inlier edglets are perceptually
+/// exact already; refinement moves only the pixels in between.
+void refine(const cv::Mat &greyA, const cv::Mat &greyB, cv::Mat &flow, const SolverOptions &options)
+{
+	if (options.refinementIterations <= 0)
+		return;
+	cv::Ptr<cv::VariationalRefinement> vr = cv::VariationalRefinement::create();
+	vr->setFixedPointIterations(options.refinementIterations);
+	vr->setSorIterations(5);
+	vr->setAlpha(options.refinementAlpha);
+	vr->setDelta(options.refinementDelta);
+	vr->setGamma(options.refinementGamma);
+	vr->calc(greyA, greyB, flow);
+}
+
+bool report(const ProgressCallback &progress, std::string_view stage, double fraction)
+{
+	return !progress || progress(stage, fraction);
+}
+
+std::unexpected<Error> cancelled()
+{
+	return makeError(ErrorCode::Cancelled, "solve cancelled");
+}
+
+} // namespace
+
+Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b,
+                                              const Constraints &constraints,
+                                              const ProgressCallback &progress,
+                                              SolveStats *stats) const
+{
+	if (auto ok = checkPair(a, b, "image A", "image B"); !ok)
+		return std::unexpected(ok.error());
+	if (a.type() != CV_8UC3 || b.type() != CV_8UC3)
+		return makeError(ErrorCode::InvalidArgument,
+		                 "solver needs 8-bit BGR images (CV_8UC3)");
+
+	SolveStats local;
+	SolveStats &st = stats ? *stats : local;
+	st = {};
+	FieldPair out;
+	const cv::Mat zero = cv::Mat::zeros(a.size(), CV_32FC2);
+
+	try {
+		if (cv::norm(a, b, cv::NORM_INF) == 0) {
+			// Identical images: the exact answer is the zero field.
+			out.flowAToB = zero.clone();
+			out.flowBToA = zero.clone();
+			out.validA = cv::Mat(a.size(), CV_8U, cv::Scalar(255));
+			out.validB = out.validA.clone();
+			report(progress, "done", 1.0);
+			return out;
+		}
+		const cv::Mat greyA = grey(a), greyB = grey(b);
+
+		if (options_.preset == Preset::Flow) {
+			if (!report(progress, "dense flow", 0.0))
+				return cancelled();
+			out.flowAToB = disFlow(greyA, greyB);
+			if (!report(progress, "dense flow", 0.5))
+				return cancelled();
+			out.flowBToA = disFlow(greyB, greyA);
+		} else {
+			if (!report(progress, "edglets, segments, descriptors", 0.0))
+				return cancelled();
+			auto pa = prepare(a, options_);
+			if (!pa)
+				return std::unexpected(pa.error());
+			if (!report(progress, "edglets, segments, descriptors", 0.2))
+				return cancelled();
+			auto pb = prepare(b, options_);
+			if (!pb)
+				return std::unexpected(pb.error());
+			st.edgletsA = static_cast<int>(pa->points.size());
+			st.edgletsB = static_cast<int>(pb->points.size());
+			st.segmentsA = pa->segmentation.count;
+			st.segmentsB = pb->segmentation.count;
+
+			if (pa->points.empty() || pb->points.empty()) {
+				// No edges in one image: nothing can be matched, and a
+				// uniform image is best explained by no motion.
+				out.flowAToB = zero.clone();
+				out.flowBToA = zero.clone();
+			} else {
+				if (!report(progress, "matching A to B", 0.4))
+					return cancelled();
+				auto ab = solveDirection(*pa, *pb, constraints, options_,
+				                         &st.matchedAToB, &st.transletsAToB);
+				if (!ab)
+					return std::unexpected(ab.error());
+				if (!report(progress, "matching B to A", 0.7))
+					return cancelled();
+				const Constraints reversed = constraints.reversed();
+				auto ba = solveDirection(*pb, *pa, reversed, options_,
+				                         &st.matchedBToA, &st.transletsBToA);
+				if (!ba)
+					return std::unexpected(ba.error());
+				out.flowAToB = std::move(*ab);
+				out.flowBToA = std::move(*ba);
+			}
+			if (options_.preset == Preset::Hybrid) {
+				if (!report(progress, "variational refinement", 0.9))
+					return cancelled();
+				refine(greyA, greyB, out.flowAToB, options_);
+				refine(greyB, greyA, out.flowBToA, options_);
+			}
+		}
+		out.validA = consistency(out.flowAToB, out.flowBToA, options_.consistencyTolerance);
+		out.validB = consistency(out.flowBToA, out.flowAToB, options_.consistencyTolerance);
+	} catch (const cv::Exception &e) {
+		return makeError(ErrorCode::InvalidData, std::string("solver failed: ") + e.what());
+	}
+	report(progress, "done", 1.0);
+	return out;
+}
+
+} // namespace timeslice::core

@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The timeslice command line, run as a user would: exit codes, messages
+// that name the file at fault, and no output left behind on failure.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "test_support.h"
+#include "timeslice/core/field_io.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Run {
+	int exitCode = -1;
+	std::string output; ///< stdout and stderr together.
+};
+
+Run timeslice(const std::string &args)
+{
+	const char *bin = std::getenv("TIMESLICE_BIN");
+	const fs::path exe = fs::path(bin ? bin : ".") / "timeslice";
+	const std::string cmd = exe.string() + " " + args + " 2>&1";
+	Run run;
+	FILE *pipe = popen(cmd.c_str(), "r");
+	if (!pipe)
+		return run;
+	char buf[4096];
+	size_t n;
+	while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0)
+		run.output.append(buf, n);
+	const int status = pclose(pipe);
+	run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+	return run;
+}
+
+class Cli : public ::testing::Test
+{
+protected:
+	void SetUp() override
+	{
+		dir_ = fs::temp_directory_path() /
+		       ("timeslice-cli-" + std::to_string(::getpid()) + "-" +
+		        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+		fs::create_directories(dir_);
+		a_ = path("a.png");
+		b_ = path("b.png");
+		const cv::Mat a = timeslice::test::texturedImage(cv::Size(96, 72), 5);
+		cv::imwrite(a_, a);
+		cv::imwrite(b_, timeslice::test::sampleAlong(
+		                        a, timeslice::test::constantField(a.size(), -2.0f, 1.0f)));
+	}
+	void TearDown() override { fs::remove_all(dir_); }
+
+	std::string path(const std::string &name) const { return (dir_ / name).string(); }
+
+	/// A failing run: non-zero exit, the message names \p culprit, no output.
+	void expectFailure(const std::string &args, const std::string &culprit,
+	                   const std::string &output)
+	{
+		const Run run = timeslice(args);
+		EXPECT_NE(run.exitCode, 0) << run.output;
+		EXPECT_NE(run.output.find(culprit), std::string::npos) << run.output;
+		EXPECT_FALSE(fs::exists(output)) << output << " was left behind";
+	}
+
+	fs::path dir_;
+	std::string a_, b_;
+};
+
+} // namespace
+
+TEST_F(Cli, HelpTeachesEveryCommand)
+{
+	for (const char *cmd : { "--help", "field --help", "interpolate --help", "eval --help" }) {
+		const Run run = timeslice(cmd);
+		EXPECT_EQ(run.exitCode, 0) << cmd;
+		EXPECT_NE(run.output.find("--"), std::string::npos) << cmd;
+	}
+	EXPECT_NE(timeslice("field --help").output.find("--preset"), std::string::npos);
+}
+
+TEST_F(Cli, FieldWritesAFieldFile)
+{
+	const std::string out = path("ab.flo");
+	const Run run = timeslice("field " + a_ + " " + b_ + " -o " + out + " --quiet");
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	auto field = timeslice::core::readField(out);
+	ASSERT_TRUE(field.has_value());
+	EXPECT_EQ(field->size(), cv::Size(96, 72));
+	const cv::Vec2f centre = field->at<cv::Vec2f>(36, 48);
+	EXPECT_NEAR(centre[0], 2.0f, 1.0f);
+	EXPECT_NEAR(centre[1], -1.0f, 1.0f);
+}
+
+TEST_F(Cli, InterpolateWritesFramesIntoAFolder)
+{
+	const std::string out = path("frames");
+	const Run run = timeslice("interpolate " + a_ + " " + b_ + " --frames 3 -o " + out + " -q");
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	for (int i = 1; i <= 3; ++i) {
+		char name[32];
+		std::snprintf(name, sizeof(name), "frame_%04d.png", i);
+		EXPECT_FALSE(cv::imread((fs::path(out) / name).string()).empty()) << name;
+	}
+	EXPECT_FALSE(fs::exists(fs::path(out) / "frame_0004.png"));
+}
+
+TEST_F(Cli, MissingInputIsNamed)
+{
+	expectFailure("interpolate " + path("nope.png") + " " + b_ + " -o " + path("o.png"),
+	              "nope.png", path("o.png"));
+}
+
+TEST_F(Cli, EmptyTruncatedAndNonImageFilesAreNamed)
+{
+	std::ofstream(path("empty.png")).close();
+	std::ofstream(path("text.png")) << "this is not an image\n";
+	{
+		std::ifstream in(a_, std::ios::binary);
+		std::string bytes((std::istreambuf_iterator<char>(in)), {});
+		std::ofstream(path("cut.png"), std::ios::binary)
+		        << bytes.substr(0, bytes.size() / 2);
+	}
+	for (const char *bad : { "empty.png", "text.png", "cut.png" })
+		expectFailure("field " + a_ + " " + path(bad) + " -o " + path("o.flo"), bad,
+		              path("o.flo"));
+}
+
+TEST_F(Cli, DifferentSizesAndTinyImagesAreRejected)
+{
+	cv::imwrite(path("small.png"), timeslice::test::texturedImage(cv::Size(50, 40), 2));
+	expectFailure("interpolate " + a_ + " " + path("small.png") + " -o " + path("o.png"),
+	              "small.png", path("o.png"));
+	cv::imwrite(path("dot.png"), cv::Mat(1, 1, CV_8UC3, cv::Scalar(1, 2, 3)));
+	expectFailure("field " + path("dot.png") + " " + path("dot.png") + " -o " + path("o.flo"),
+	              "dot.png", path("o.flo"));
+}
+
+TEST_F(Cli, BadOutputAndOptionsAreRejected)
+{
+	expectFailure("field " + a_ + " " + b_ + " -o " + path("o.txt"), "o.txt", path("o.txt"));
+	expectFailure("interpolate " + a_ + " " + b_ + " --t 1.5 -o " + path("o.png"), "--t",
+	              path("o.png"));
+	expectFailure("field " + a_ + " " + b_ + " --preset fast -o " + path("o.flo"), "fast",
+	              path("o.flo"));
+}
+
+TEST_F(Cli, UniformImagesGiveAZeroField)
+{
+	cv::imwrite(path("u1.png"), cv::Mat(40, 50, CV_8UC3, cv::Scalar(9, 99, 199)));
+	cv::imwrite(path("u2.png"), cv::Mat(40, 50, CV_8UC3, cv::Scalar(10, 98, 200)));
+	const std::string out = path("u.exr");
+	const Run run = timeslice("field " + path("u1.png") + " " + path("u2.png") + " -o " + out +
+	                          " -q --preset perceptual");
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	auto field = timeslice::core::readField(out);
+	ASSERT_TRUE(field.has_value());
+	EXPECT_LT(cv::norm(*field, cv::NORM_INF), 1e-3);
+}

@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/core/solver.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "test_support.h"
+
+using namespace timeslice;
+
+namespace {
+
+/// Mean end-point error against a constant motion (u, v) over the interior
+/// (a margin where content enters or leaves the frame is excluded).
+double meanEpe(const cv::Mat &flow, float u, float v, int margin)
+{
+	double sum = 0;
+	int n = 0;
+	for (int y = margin; y < flow.rows - margin; ++y)
+		for (int x = margin; x < flow.cols - margin; ++x) {
+			const cv::Vec2f d = flow.at<cv::Vec2f>(y, x);
+			sum += std::hypot(d[0] - u, d[1] - v);
+			++n;
+		}
+	return sum / n;
+}
+
+std::unique_ptr<core::CorrespondenceSolver> solverFor(core::Preset preset)
+{
+	auto solver = core::CorrespondenceSolver::create(core::SolverOptions::forPreset(preset));
+	EXPECT_TRUE(solver.has_value());
+	return std::move(*solver);
+}
+
+} // namespace
+
+TEST(Solver, PresetNamesRoundTrip)
+{
+	for (core::Preset p :
+	     { core::Preset::Perceptual, core::Preset::Hybrid, core::Preset::Flow })
+		EXPECT_EQ(core::parsePreset(core::presetName(p)).value(), p);
+	EXPECT_FALSE(core::parsePreset("fast").has_value());
+	EXPECT_NE(core::kDefaultPreset, core::Preset::Flow);
+}
+
+TEST(Solver, InvalidOptionsAreRejected)
+{
+	core::SolverOptions options;
+	options.outerIterations = 0;
+	auto solver = core::CorrespondenceSolver::create(options);
+	ASSERT_FALSE(solver.has_value());
+	EXPECT_NE(solver.error().message.find("outerIterations"), std::string::npos);
+}
+
+class SolverPresets : public ::testing::TestWithParam<core::Preset>
+{
+};
+
+TEST_P(SolverPresets, RecoversATranslation)
+{
+	// B(p) = A(p - s): A(p) corresponds to B(p + s), so d_AB = s, d_BA = -s.
+	const cv::Mat a = test::texturedImage(cv::Size(320, 240), 7, 16);
+	const cv::Mat b = test::sampleAlong(a, test::constantField(a.size(), -6.0f, 4.0f));
+	auto fields = solverFor(GetParam())->solve(a, b);
+	ASSERT_TRUE(fields.has_value()) << fields.error().message;
+	EXPECT_LT(meanEpe(fields->flowAToB, 6.0f, -4.0f, 24), 0.75);
+	EXPECT_LT(meanEpe(fields->flowBToA, -6.0f, 4.0f, 24), 0.75);
+	// The interior is consistent both ways.
+	const cv::Rect inner(24, 24, a.cols - 48, a.rows - 48);
+	EXPECT_GT(cv::mean(fields->validA(inner))[0] / 255.0, 0.8);
+}
+
+TEST_P(SolverPresets, IdenticalImagesGiveZeroField)
+{
+	const cv::Mat a = test::texturedImage(cv::Size(160, 120), 3);
+	auto fields = solverFor(GetParam())->solve(a, a);
+	ASSERT_TRUE(fields.has_value());
+	EXPECT_EQ(cv::norm(fields->flowAToB, cv::NORM_INF), 0.0);
+	EXPECT_EQ(cv::norm(fields->flowBToA, cv::NORM_INF), 0.0);
+	EXPECT_EQ(cv::countNonZero(fields->validA), a.rows * a.cols);
+}
+
+TEST_P(SolverPresets, UniformImagesGiveZeroField)
+{
+	const cv::Mat a(90, 120, CV_8UC3, cv::Scalar(40, 80, 120));
+	const cv::Mat b(90, 120, CV_8UC3, cv::Scalar(42, 81, 119));
+	auto fields = solverFor(GetParam())->solve(a, b);
+	ASSERT_TRUE(fields.has_value()) << fields.error().message;
+	EXPECT_LT(cv::norm(fields->flowAToB, cv::NORM_INF), 1e-3);
+	EXPECT_LT(cv::norm(fields->flowBToA, cv::NORM_INF), 1e-3);
+}
+
+TEST_P(SolverPresets, SameOutputForOneAndTwoThreads)
+{
+	const cv::Mat a = test::texturedImage(cv::Size(200, 150), 11);
+	const cv::Mat b = test::sampleAlong(a, test::constantField(a.size(), 3.0f, 2.0f));
+	auto solver = solverFor(GetParam());
+	cv::setNumThreads(1);
+	auto one = solver->solve(a, b);
+	cv::setNumThreads(2);
+	auto two = solver->solve(a, b);
+	cv::setNumThreads(-1);
+	ASSERT_TRUE(one && two);
+	EXPECT_EQ(cv::norm(one->flowAToB, two->flowAToB, cv::NORM_INF), 0.0);
+	EXPECT_EQ(cv::norm(one->flowBToA, two->flowBToA, cv::NORM_INF), 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(All, SolverPresets,
+                         ::testing::Values(core::Preset::Perceptual, core::Preset::Hybrid,
+                                           core::Preset::Flow),
+                         [](const auto &info) {
+	                         return std::string(core::presetName(info.param));
+                         });
+
+TEST(Solver, RejectsPairsOfDifferentSize)
+{
+	const cv::Mat a = test::texturedImage(cv::Size(64, 48), 1);
+	const cv::Mat b = test::texturedImage(cv::Size(48, 64), 1);
+	auto fields = solverFor(core::Preset::Perceptual)->solve(a, b);
+	ASSERT_FALSE(fields.has_value());
+	EXPECT_EQ(fields.error().code, core::ErrorCode::InvalidArgument);
+}
+
+TEST(Solver, ProgressCanCancel)
+{
+	const cv::Mat a = test::texturedImage(cv::Size(64, 48), 1);
+	const cv::Mat b = test::texturedImage(cv::Size(64, 48), 2);
+	int calls = 0;
+	auto fields =
+	        solverFor(core::Preset::Perceptual)->solve(a, b, {}, [&](std::string_view, double) {
+		        return ++calls < 2;
+	        });
+	ASSERT_FALSE(fields.has_value());
+	EXPECT_EQ(fields.error().code, core::ErrorCode::Cancelled);
+	EXPECT_EQ(calls, 2);
+}
+
+TEST(Solver, RealPairPerceptualBeatsZeroMotion)
+{
+	const auto dir = test::opencvSamples();
+	if (dir.empty())
+		GTEST_SKIP() << "opencv-doc sample data not installed";
+	const cv::Mat a = cv::imread((dir / "rubberwhale1.png").string());
+	const cv::Mat b = cv::imread((dir / "rubberwhale2.png").string());
+	auto fields = solverFor(core::Preset::Perceptual)->solve(a, b);
+	ASSERT_TRUE(fields.has_value());
+	// Warping B back along the field must explain A better than B itself.
+	const cv::Mat warped = test::sampleAlong(b, fields->flowAToB);
+	cv::Mat ga, gb, gw;
+	cv::cvtColor(a, ga, cv::COLOR_BGR2GRAY);
+	cv::cvtColor(b, gb, cv::COLOR_BGR2GRAY);
+	cv::cvtColor(warped, gw, cv::COLOR_BGR2GRAY);
+	EXPECT_LT(cv::norm(ga, gw, cv::NORM_L1), 0.8 * cv::norm(ga, gb, cv::NORM_L1));
+}
