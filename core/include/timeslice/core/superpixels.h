@@ -40,6 +40,21 @@ struct Segmentation {
 /// minEdgletsPerSegment edglets are merged into spatial neighbours (the one
 /// with the longest shared border, ties broken by the smaller label).
 /// An image with no edglets at all gives a single segment.
+///
+/// Each edglet belongs to the segment of its pixel (position rounded to the
+/// nearest pixel centre). Sparse segments are merged fewest edglets first
+/// (ties: smaller label), each into the neighbour with which it shares the
+/// most 4-connected pixel pairs, until every segment has at least
+/// minEdgletsPerSegment edglets or one segment is left; fewer edglets in all
+/// than minEdgletsPerSegment give a single segment. Labels are numbered in
+/// order of first appearance in a row-major scan; edgletsOfSegment lists
+/// ascending edglet indices; neighbours use 4-connectivity.
+/// \param[in] bgr CV_8UC3 image.
+/// \param[in] edglets Edglets of that image, in its pixel coordinates.
+/// \retval ErrorCode::InvalidArgument Invalid options, an empty or
+///         non-CV_8UC3 image, an edglet whose rounded position lies outside
+///         the image, or an OpenCV failure.
+/// \context Deterministic for given inputs, whatever the thread count.
 Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
                                   const SegmentationOptions &options);
 
