@@ -21,15 +21,37 @@ struct ShapeContextOptions {
 	/// Measure angles relative to the edglet's own orientation, making the
 	/// descriptor invariant to rotation (orientation is mod pi, so the
 	/// histogram is folded accordingly).
+	///
+	/// Unoriented, the angularBins sectors split [0, 2 pi) of the absolute
+	/// direction atan2(dy, dx) (x right, y down, so angles grow clockwise on
+	/// screen). Oriented, the direction relative to the edglet's orientation is
+	/// folded mod pi (a neighbour and its point reflection through the edglet
+	/// are indistinguishable, as the orientation itself is) and the
+	/// angularBins sectors split [0, pi): same bin count, half the angular
+	/// extent, no bin left unused.
 	bool oriented = false;
+	/// Each neighbour adds its Edglet::strength to its bin instead of 1, so
+	/// strong edges dominate weak ones (rows are still normalised to sum 1; an
+	/// edglet whose neighbours all have strength 0 gets a zero row).
+	bool weightByStrength = false;
 
 	Validation validate();
 	int size() const { return radialBins * angularBins; }
 };
 
 /// \brief One descriptor per edglet.
+///
+/// Row i is the histogram of the other edglets j within outerRadius of edglet
+/// i (distance <= outerRadius), binned by ring * angularBins + sector. Ring
+/// edges are innerRadius * (outerRadius / innerRadius)^(r / radialBins),
+/// r = 0 .. radialBins; points closer than innerRadius (including coincident
+/// ones, which go to sector 0) fall into ring 0.
 /// \return CV_32F, rows = edglets.size(), cols = options.size(); each row sums
 ///         to 1 (an isolated edglet gets a zero row).
+/// \retval ErrorCode::InvalidArgument Invalid options, a non-finite position
+///         (or orientation when oriented, or strength when weightByStrength),
+///         or a negative strength when weightByStrength.
+/// \context Deterministic, whatever the thread count.
 Result<cv::Mat> computeShapeContexts(const std::vector<Edglet> &edglets,
                                      const ShapeContextOptions &options);
 
