@@ -1,0 +1,136 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/core/image_io.h"
+
+#include <exception>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "io_internal.h"
+
+namespace timeslice::core {
+
+namespace {
+
+std::string sizeText(const cv::Mat &m)
+{
+	return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+}
+
+bool isFloat(OIIO::TypeDesc t)
+{
+	return t.basetype == OIIO::TypeDesc::FLOAT || t.basetype == OIIO::TypeDesc::HALF ||
+	       t.basetype == OIIO::TypeDesc::DOUBLE;
+}
+
+Result<cv::Mat> readImageImpl(const std::filesystem::path &path)
+{
+	auto opened = internal::openImageInput(path);
+	if (!opened)
+		return std::unexpected(opened.error());
+	OIIO::ImageInput &in = **opened;
+	const OIIO::ImageSpec &spec = in.spec();
+	if (spec.width < 2 || spec.height < 2)
+		return makeError(ErrorCode::InvalidData,
+		                 path.string() + ": image is " + std::to_string(spec.width) + "x" +
+		                         std::to_string(spec.height) +
+		                         " pixels, at least 2x2 are needed");
+
+	// Colour is the first three channels (alpha and extra channels are not
+	// read); anything with fewer than three channels is grey in channel 0.
+	const int channels = spec.nchannels >= 3 ? 3 : 1;
+	// Integer files are converted to 8 bits by OpenImageIO (16-bit v maps to
+	// round(v / 257)); float files are read as float and clamped to [0,1] here.
+	const bool floatFile = isFloat(spec.format);
+	const int depth = floatFile ? CV_32F : CV_8U;
+	cv::Mat pixels(spec.height, spec.width, CV_MAKETYPE(depth, channels));
+	const OIIO::TypeDesc want = floatFile ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
+	const bool ok = in.read_image(0, 0, 0, channels, want, pixels.data);
+	// A truncated file can still report success from some plugins while
+	// recording an error, so check both.
+	if (!ok || in.has_error()) {
+		std::string detail = in.geterror();
+		if (detail.empty())
+			detail = OIIO::geterror();
+		return makeError(ErrorCode::InvalidData,
+		                 path.string() + ": truncated or corrupt image data" +
+		                         (detail.empty() ? "" : " (" + detail + ")"));
+	}
+	in.close();
+	in.geterror(); // a close error after a complete read does not spoil the pixels
+
+	if (floatFile) {
+		cv::patchNaNs(pixels, 0.0);
+		pixels.convertTo(pixels, CV_8U, 255.0); // saturate_cast clamps to [0,255]
+	}
+	cv::Mat bgr;
+	if (channels == 3)
+		cv::cvtColor(pixels, bgr, cv::COLOR_RGB2BGR);
+	else
+		cv::cvtColor(pixels, bgr, cv::COLOR_GRAY2BGR);
+	return bgr;
+}
+
+Result<void> writeImageImpl(const std::filesystem::path &path, const cv::Mat &image)
+{
+	const int type = image.type();
+	if (image.empty())
+		return makeError(ErrorCode::InvalidArgument,
+		                 path.string() + ": image to write is empty");
+	if (type != CV_8UC3 && type != CV_8UC1 && type != CV_16UC3 && type != CV_16UC1)
+		return makeError(ErrorCode::InvalidArgument,
+		                 path.string() + ": cannot write image of type " +
+		                         cv::typeToString(type) +
+		                         " (8-bit or 16-bit, BGR or grey expected)");
+	// A fresh buffer for RGB: converting into a header of \p image would
+	// overwrite the caller's pixels.
+	cv::Mat pixels;
+	if (image.channels() == 3)
+		cv::cvtColor(image, pixels, cv::COLOR_BGR2RGB);
+	else
+		pixels = image;
+	const bool wide = image.depth() == CV_16U;
+	const OIIO::TypeDesc format = wide ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
+	OIIO::ImageSpec spec(pixels.cols, pixels.rows, pixels.channels(), format);
+	return internal::writeImageAtomic(path, spec, format, pixels.data,
+	                                  static_cast<OIIO::stride_t>(pixels.step[0]));
+}
+
+} // namespace
+
+Result<cv::Mat> readImage(const std::filesystem::path &path)
+{
+	try {
+		return readImageImpl(path);
+	} catch (const std::exception &e) {
+		return makeError(ErrorCode::InvalidData,
+		                 path.string() + ": cannot read (" + std::string(e.what()) + ")");
+	}
+}
+
+Result<void> writeImage(const std::filesystem::path &path, const cv::Mat &image)
+{
+	try {
+		return writeImageImpl(path, image);
+	} catch (const std::exception &e) {
+		return makeError(ErrorCode::IoError,
+		                 path.string() + ": cannot write (" + std::string(e.what()) + ")");
+	}
+}
+
+Result<void> checkPair(const cv::Mat &a, const cv::Mat &b, const std::string &nameA,
+                       const std::string &nameB)
+{
+	const std::string sizes =
+	        nameA + " is " + sizeText(a) + ", " + nameB + " is " + sizeText(b);
+	if (a.cols < 2 || a.rows < 2 || b.cols < 2 || b.rows < 2)
+		return makeError(ErrorCode::InvalidArgument,
+		                 "images too small to pair (" + sizes + "; at least 2x2 needed)");
+	if (a.size() != b.size())
+		return makeError(ErrorCode::InvalidArgument,
+		                 "images differ in size (" + sizes + ")");
+	return {};
+}
+
+} // namespace timeslice::core
