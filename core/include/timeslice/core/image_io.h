@@ -24,11 +24,16 @@ Result<cv::Mat> readImage(const std::filesystem::path &path);
 
 /// \brief Writes an 8-bit BGR or grey image (format from the extension).
 ///
-/// The file is written to a temporary name in the same folder and renamed
-/// into place, so a failure never leaves a half-written file behind.
+/// CV_16UC3 and CV_16UC1 are accepted too and written as 16-bit where the
+/// format allows it (PNG, TIFF). The file is written to a temporary name in
+/// the same folder (".<stem>.tmp-<pid>-<n><ext>") and renamed into place, so
+/// a failure never leaves a half-written file behind. The folder must exist;
+/// it is not created.
 ///
-/// \retval ErrorCode::IoError The file cannot be written; the message names it.
-/// \retval ErrorCode::InvalidArgument The image is empty or of an unsupported type.
+/// \retval ErrorCode::IoError The file cannot be written, or its folder does
+///         not exist; the message names it.
+/// \retval ErrorCode::InvalidArgument The image is empty or of an unsupported
+///         type, or no OpenImageIO plugin writes the file's extension.
 Result<void> writeImage(const std::filesystem::path &path, const cv::Mat &image);
 
 /// \brief Checks that two images can be paired: same size, at least 2x2.
