@@ -2,7 +2,10 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "timeslice/core/image_io.h"
 
+#include <cstdint>
+#include <cstring>
 #include <exception>
+#include <fstream>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
@@ -24,8 +27,62 @@ bool isFloat(OIIO::TypeDesc t)
 	       t.basetype == OIIO::TypeDesc::DOUBLE;
 }
 
+std::uint32_t bigEndian32(const unsigned char *bytes)
+{
+	return (std::uint32_t(bytes[0]) << 24) | (std::uint32_t(bytes[1]) << 16) |
+	       (std::uint32_t(bytes[2]) << 8) | std::uint32_t(bytes[3]);
+}
+
+/// Walks the chunk headers of a PNG file (no decoding, no CRC check) and
+/// reports a file that ends before its IEND chunk. The decoder would notice
+/// too, but OpenImageIO 2.4's PNG reader leaks its error string when libpng
+/// longjmps out of a short read (fixed upstream in OIIO PR #5289), and this
+/// check names the missing part more clearly. Files that are not PNG pass.
+Result<void> checkPngStructure(const std::filesystem::path &path)
+{
+	static constexpr unsigned char kSignature[8] = {
+		0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'
+	};
+	std::ifstream in(path, std::ios::binary);
+	unsigned char signature[8] = {};
+	if (!in.read(reinterpret_cast<char *>(signature), sizeof(signature)) ||
+	    std::memcmp(signature, kSignature, sizeof(kSignature)) != 0)
+		return {};
+	std::error_code ec;
+	const std::uintmax_t fileSize = std::filesystem::file_size(path, ec);
+	if (ec)
+		return {};
+	std::uintmax_t offset = sizeof(kSignature);
+	for (;;) {
+		unsigned char header[8];
+		if (offset + sizeof(header) > fileSize ||
+		    !in.read(reinterpret_cast<char *>(header), 8))
+			return makeError(ErrorCode::InvalidData,
+			                 path.string() + ": truncated PNG file (ends after " +
+			                         std::to_string(fileSize) +
+			                         " bytes, before its IEND chunk)");
+		const std::uintmax_t length = bigEndian32(header);
+		const std::string type(reinterpret_cast<const char *>(header + 4), 4);
+		const std::uintmax_t end = offset + 8 + length + 4; // header, data, CRC
+		if (end > fileSize)
+			return makeError(ErrorCode::InvalidData,
+			                 path.string() + ": truncated PNG file (chunk " + type +
+			                         " needs " + std::to_string(end) +
+			                         " bytes, the file has " +
+			                         std::to_string(fileSize) + ")");
+		if (type == "IEND")
+			return {};
+		offset = end;
+		in.seekg(static_cast<std::streamoff>(offset));
+	}
+}
+
 Result<cv::Mat> readImageImpl(const std::filesystem::path &path)
 {
+	if (auto ok = internal::checkReadableFile(path); !ok)
+		return std::unexpected(ok.error());
+	if (auto ok = checkPngStructure(path); !ok)
+		return std::unexpected(ok.error());
 	auto opened = internal::openImageInput(path);
 	if (!opened)
 		return std::unexpected(opened.error());

@@ -218,6 +218,27 @@ TEST_F(ImageIoTest, TruncatedPngIsInvalidData)
 	        << result.error().message;
 }
 
+TEST_F(ImageIoTest, CorruptPngDataIsInvalidData)
+{
+	// The chunk structure is intact, so only the decoder can notice: the
+	// compressed pixels in the first IDAT chunk are overwritten.
+	const fs::path path = dir_ / "corrupt.png";
+	ASSERT_TRUE(writeImage(path, timeslice::test::texturedImage({ 128, 96 }, 4)));
+	std::string bytes = readBytes(path);
+	const std::size_t idat = bytes.find("IDAT");
+	ASSERT_NE(idat, std::string::npos);
+	ASSERT_GT(bytes.size(), idat + 600);
+	for (std::size_t i = idat + 100; i < idat + 600; ++i)
+		bytes[i] = static_cast<char>(i * 37);
+	writeBytes(path, bytes);
+	auto result = readImage(path);
+	ASSERT_FALSE(result);
+	EXPECT_EQ(result.error().code, ErrorCode::InvalidData);
+	EXPECT_NE(result.error().message.find(path.string()), std::string::npos);
+	EXPECT_NE(result.error().message.find("corrupt"), std::string::npos)
+	        << result.error().message;
+}
+
 TEST_F(ImageIoTest, OnePixelImageIsRejected)
 {
 	const fs::path path = dir_ / "dot.png";
