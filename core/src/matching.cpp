@@ -1,0 +1,387 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/core/matching.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/core/hal/hal.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace timeslice::core {
+
+Validation MatchingOptions::validate()
+{
+	Validation v;
+	auto bad = [&](const char *what) {
+		v.validity = Validity::Invalid;
+		v.message += what;
+		v.message += "; ";
+	};
+	if (!(std::isfinite(a) && a > 0.0))
+		bad("a must be finite and > 0");
+	if (!(std::isfinite(b) && b > 0.0))
+		bad("b must be finite and > 0");
+	if (!(std::isfinite(searchRadius) && searchRadius > 0.0f))
+		bad("searchRadius must be finite and > 0");
+	if (!(std::isfinite(minSearchRadius) && minSearchRadius > 0.0f))
+		bad("minSearchRadius must be finite and > 0");
+	if (!(radiusDecay > 0.0f && radiusDecay <= 1.0f))
+		bad("radiusDecay must be in (0, 1]");
+	if (maxCandidates < 1)
+		bad("maxCandidates must be >= 1");
+	if (!(std::isfinite(occlusionCost) && occlusionCost >= 0.0))
+		bad("occlusionCost must be finite and >= 0");
+	if (!(occlusionDecay > 0.0 && occlusionDecay <= 1.0))
+		bad("occlusionDecay must be in (0, 1]");
+	if (!(std::isfinite(orientationWeight) && orientationWeight >= 0.0))
+		bad("orientationWeight must be finite and >= 0");
+	const Validation av = auction.validate();
+	if (!av.ok()) {
+		v.validity = Validity::Invalid;
+		v.message += "auction: " + av.message;
+	}
+	return v;
+}
+
+namespace {
+
+std::unexpected<Error> invalidArgument(const std::string &what)
+{
+	return makeError(ErrorCode::InvalidArgument, "matchEdglets: " + what);
+}
+
+Result<void> checkInput(const MatchingInput &in)
+{
+	if (!in.edgletsA || !in.edgletsB || !in.descriptorsA || !in.descriptorsB)
+		return invalidArgument("edglets and descriptors of A and B must be given");
+	const cv::Mat &da = *in.descriptorsA;
+	const cv::Mat &db = *in.descriptorsB;
+	const std::size_t na = in.edgletsA->size(), nb = in.edgletsB->size();
+	if (static_cast<std::size_t>(da.rows) != na)
+		return invalidArgument("descriptorsA has " + std::to_string(da.rows) +
+		                       " rows for " + std::to_string(na) + " edglets");
+	if (static_cast<std::size_t>(db.rows) != nb)
+		return invalidArgument("descriptorsB has " + std::to_string(db.rows) +
+		                       " rows for " + std::to_string(nb) + " edglets");
+	for (const cv::Mat *d : { &da, &db })
+		if (d->rows > 0 && d->type() != CV_32FC1)
+			return invalidArgument("descriptors must be CV_32FC1");
+	if (na > 0 && nb > 0 && da.cols != db.cols)
+		return invalidArgument("descriptor widths differ (" + std::to_string(da.cols) +
+		                       " vs " + std::to_string(db.cols) + ")");
+	if (!in.predictedInB.empty() && in.predictedInB.size() != na)
+		return invalidArgument("predictedInB must be empty or have one entry per A edglet");
+	if (in.iteration < 0)
+		return invalidArgument("iteration must be >= 0");
+	if (in.constraints)
+		for (std::size_t k = 0; k < in.constraints->regions.size(); ++k) {
+			const RegionCorrespondence &r = in.constraints->regions[k];
+			if (r.regionInA.size() < 3 || r.regionInB.size() < 3)
+				return invalidArgument("constraint region " + std::to_string(k) +
+				                       " needs polygons of at least 3 points");
+		}
+	return {};
+}
+
+bool finite(cv::Point2f p)
+{
+	return std::isfinite(p.x) && std::isfinite(p.y);
+}
+
+/// Bit k of an edglet's signature is set when it lies inside region k of
+/// its image; A edglet i and B edglet j are compatible when the signatures
+/// are equal (inside regionInA exactly when the other is inside regionInB).
+class RegionSignatures
+{
+public:
+	RegionSignatures(const std::vector<Edglet> &edglets, const Constraints *constraints,
+	                 bool sideA)
+	{
+		const std::size_t regions = constraints ? constraints->regions.size() : 0;
+		words_ = (regions + 63) / 64;
+		bits_.assign(edglets.size() * words_, 0);
+		for (std::size_t k = 0; k < regions; ++k) {
+			const RegionCorrespondence &r = constraints->regions[k];
+			const std::vector<cv::Point2f> &poly = sideA ? r.regionInA : r.regionInB;
+			cv::Point2f lo = poly[0], hi = poly[0];
+			for (const cv::Point2f &q : poly) {
+				lo = { std::min(lo.x, q.x), std::min(lo.y, q.y) };
+				hi = { std::max(hi.x, q.x), std::max(hi.y, q.y) };
+			}
+			for (std::size_t i = 0; i < edglets.size(); ++i) {
+				const cv::Point2f p = edglets[i].position;
+				// The bounding box test is only a shortcut; points on the
+				// boundary count as inside (pointPolygonTest >= 0).
+				if (!(p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y))
+					continue;
+				if (cv::pointPolygonTest(poly, p, false) >= 0)
+					bits_[i * words_ + k / 64] |= std::uint64_t(1) << (k % 64);
+			}
+		}
+	}
+
+	const std::uint64_t *of(std::size_t i) const { return bits_.data() + i * words_; }
+	std::size_t words() const { return words_; }
+
+private:
+	std::size_t words_ = 0;
+	std::vector<std::uint64_t> bits_;
+};
+
+/// Uniform grid of B positions with cells of at least the search radius, so
+/// a query visits at most 3x3 cells.
+class Grid
+{
+public:
+	Grid(const std::vector<Edglet> &edglets, float radius)
+	{
+		float minX = 0, minY = 0, maxX = 0, maxY = 0;
+		bool any = false;
+		for (const Edglet &e : edglets) {
+			if (!finite(e.position))
+				continue;
+			if (!any) {
+				minX = maxX = e.position.x;
+				minY = maxY = e.position.y;
+				any = true;
+			}
+			minX = std::min(minX, e.position.x);
+			maxX = std::max(maxX, e.position.x);
+			minY = std::min(minY, e.position.y);
+			maxY = std::max(maxY, e.position.y);
+		}
+		origin_ = { minX, minY };
+		cell_ = radius;
+		// Sparse sets spread far apart would give many empty cells: grow the
+		// cells until there are not many more cells than points.
+		const double limit = 4.0 * static_cast<double>(edglets.size()) + 1024.0;
+		for (;;) {
+			width_ = static_cast<int>((maxX - minX) / cell_) + 1;
+			height_ = static_cast<int>((maxY - minY) / cell_) + 1;
+			if (static_cast<double>(width_) * height_ <= limit)
+				break;
+			cell_ *= 2.0f;
+		}
+		cellStart_.assign(static_cast<std::size_t>(width_) * height_ + 1, 0);
+		std::vector<int> cellOf(edglets.size(), -1);
+		for (std::size_t j = 0; j < edglets.size(); ++j)
+			if (finite(edglets[j].position)) {
+				cellOf[j] = cellIndex(edglets[j].position);
+				++cellStart_[cellOf[j] + 1];
+			}
+		for (std::size_t c = 1; c < cellStart_.size(); ++c)
+			cellStart_[c] += cellStart_[c - 1];
+		items_.resize(cellStart_.back());
+		std::vector<int> fill(cellStart_.begin(), cellStart_.end() - 1);
+		// Filled in index order, so each cell lists its points in index order.
+		for (std::size_t j = 0; j < edglets.size(); ++j)
+			if (cellOf[j] >= 0)
+				items_[fill[cellOf[j]]++] = static_cast<int>(j);
+	}
+
+	/// Calls f(j) for every point in the cells that overlap the square of
+	/// half-side radius around p.
+	template <typename F> void visit(cv::Point2f p, float radius, F &&f) const
+	{
+		const int x0 = std::max(
+		        0, static_cast<int>(std::floor((p.x - radius - origin_.x) / cell_)));
+		const int x1 =
+		        std::min(width_ - 1,
+		                 static_cast<int>(std::floor((p.x + radius - origin_.x) / cell_)));
+		const int y0 = std::max(
+		        0, static_cast<int>(std::floor((p.y - radius - origin_.y) / cell_)));
+		const int y1 =
+		        std::min(height_ - 1,
+		                 static_cast<int>(std::floor((p.y + radius - origin_.y) / cell_)));
+		for (int y = y0; y <= y1; ++y)
+			for (int x = x0; x <= x1; ++x) {
+				const int c = y * width_ + x;
+				for (int k = cellStart_[c]; k < cellStart_[c + 1]; ++k)
+					f(items_[k]);
+			}
+	}
+
+private:
+	int cellIndex(cv::Point2f p) const
+	{
+		const int x =
+		        std::clamp(static_cast<int>((p.x - origin_.x) / cell_), 0, width_ - 1);
+		const int y =
+		        std::clamp(static_cast<int>((p.y - origin_.y) / cell_), 0, height_ - 1);
+		return y * width_ + x;
+	}
+
+	cv::Point2f origin_;
+	float cell_ = 1.0f;
+	int width_ = 1, height_ = 1;
+	std::vector<int> cellStart_;
+	std::vector<int> items_;
+};
+
+/// |S - S'|_2 with OpenCV's vectorised kernel (one call, one thread, so
+/// the same value whatever the thread count).
+double descriptorDistance(const float *s, const float *t, int n)
+{
+	return n > 0 ? std::sqrt(static_cast<double>(cv::hal::normL2Sqr_(s, t, n))) : 0.0;
+}
+
+/// Rows handled per parallel task: a fixed split, so the work each task
+/// does (and the result) does not depend on the thread count.
+constexpr int kRowsPerStripe = 256;
+
+Result<AssignmentProblem> buildProblem(const MatchingInput &input, const MatchingOptions &options)
+{
+	MatchingOptions opts = options;
+	if (const Validation v = opts.validate(); !v.ok())
+		return invalidArgument("invalid MatchingOptions: " + v.message);
+	if (auto r = checkInput(input); !r)
+		return std::unexpected(r.error());
+
+	const std::vector<Edglet> &ea = *input.edgletsA;
+	const std::vector<Edglet> &eb = *input.edgletsB;
+	const int na = static_cast<int>(ea.size());
+	const int nb = static_cast<int>(eb.size());
+	const int k = input.iteration;
+
+	AssignmentProblem problem;
+	problem.rows = na;
+	problem.cols = nb;
+	problem.rowStart.assign(static_cast<std::size_t>(na) + 1, 0);
+	problem.unassignedCost.assign(static_cast<std::size_t>(na),
+	                              opts.occlusionCost * std::pow(opts.occlusionDecay, k));
+	if (na == 0 || nb == 0)
+		return problem;
+
+	const float radius =
+	        std::max(opts.minSearchRadius,
+	                 static_cast<float>(opts.searchRadius * std::pow(opts.radiusDecay, k)));
+	const float radius2 = radius * radius;
+	const Grid grid(eb, radius);
+	const RegionSignatures sigA(ea, input.constraints, true);
+	const RegionSignatures sigB(eb, input.constraints, false);
+	const std::size_t words = sigA.words();
+	const cv::Mat &da = *input.descriptorsA;
+	const cv::Mat &db = *input.descriptorsB;
+	const int width = da.cols;
+	const int maxC = opts.maxCandidates;
+	// |cos(theta - theta')| = |cos theta cos theta' + sin theta sin theta'|.
+	std::vector<cv::Point2d> dirB(static_cast<std::size_t>(nb));
+	for (int j = 0; j < nb; ++j)
+		dirB[j] = { std::cos(static_cast<double>(eb[j].orientation)),
+			    std::sin(static_cast<double>(eb[j].orientation)) };
+
+	// Each row's candidates go to a fixed slot range; compacted afterwards.
+	std::vector<int> count(static_cast<std::size_t>(na), 0);
+	std::vector<int> slotColumn(static_cast<std::size_t>(na) * maxC);
+	std::vector<double> slotCost(static_cast<std::size_t>(na) * maxC);
+
+	const int stripes = (na + kRowsPerStripe - 1) / kRowsPerStripe;
+	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
+		std::vector<std::pair<double, int>> found;
+		for (int s = range.start; s < range.end; ++s) {
+			const int end = std::min(na, (s + 1) * kRowsPerStripe);
+			for (int i = s * kRowsPerStripe; i < end; ++i) {
+				const cv::Point2f p = input.predictedInB.empty()
+				                              ? ea[i].position
+				                              : input.predictedInB[i];
+				if (!finite(p))
+					continue;
+				const float *si = da.ptr<float>(i);
+				const std::uint64_t *sig = sigA.of(i);
+				const cv::Point2d dirA(
+				        std::cos(static_cast<double>(ea[i].orientation)),
+				        std::sin(static_cast<double>(ea[i].orientation)));
+				found.clear();
+				grid.visit(p, radius, [&](int j) {
+					const cv::Point2f d = eb[j].position - p;
+					const float dist2 = d.x * d.x + d.y * d.y;
+					if (dist2 > radius2)
+						return;
+					if (words && !std::equal(sig, sig + words, sigB.of(j)))
+						return;
+					const double dist = std::sqrt(static_cast<double>(dist2));
+					const double dterm =
+					        opts.a / (1.0 + std::exp(-opts.b * dist));
+					double shape =
+					        descriptorDistance(si, db.ptr<float>(j), width);
+					if (opts.orientationWeight > 0.0)
+						shape +=
+						        opts.orientationWeight *
+						        std::max(0.0,
+						                 1.0 - std::abs(dirA.dot(dirB[j])));
+					// A non-finite descriptor makes no candidate (and would
+					// break the ordering below).
+					const double cost = dterm * shape;
+					if (std::isfinite(cost))
+						found.push_back({ cost, j });
+				});
+				// The cheapest maxCandidates, ties broken by the lower index.
+				if (found.size() > static_cast<std::size_t>(maxC)) {
+					std::nth_element(found.begin(), found.begin() + maxC,
+					                 found.end());
+					found.resize(maxC);
+				}
+				std::sort(found.begin(), found.end(),
+				          [](const auto &l, const auto &r) {
+					          return l.second < r.second;
+				          });
+				const std::size_t base = static_cast<std::size_t>(i) * maxC;
+				for (std::size_t c = 0; c < found.size(); ++c) {
+					slotColumn[base + c] = found[c].second;
+					slotCost[base + c] = found[c].first;
+				}
+				count[i] = static_cast<int>(found.size());
+			}
+		}
+	});
+
+	for (int i = 0; i < na; ++i)
+		problem.rowStart[i + 1] = problem.rowStart[i] + count[i];
+	problem.columns.resize(problem.rowStart[na]);
+	problem.costs.resize(problem.rowStart[na]);
+	for (int i = 0; i < na; ++i) {
+		const std::size_t base = static_cast<std::size_t>(i) * maxC;
+		std::copy_n(slotColumn.begin() + base, count[i],
+		            problem.columns.begin() + problem.rowStart[i]);
+		std::copy_n(slotCost.begin() + base, count[i],
+		            problem.costs.begin() + problem.rowStart[i]);
+	}
+	return problem;
+}
+
+} // namespace
+
+Result<AssignmentProblem> buildMatchingProblem(const MatchingInput &input,
+                                               const MatchingOptions &options)
+{
+	try {
+		return buildProblem(input, options);
+	} catch (const cv::Exception &e) {
+		return invalidArgument(e.what());
+	}
+}
+
+Result<EdgletMatches> matchEdglets(const MatchingInput &input, const MatchingOptions &options)
+{
+	auto problem = buildMatchingProblem(input, options);
+	if (!problem)
+		return std::unexpected(problem.error());
+	auto assignment = solveAuction(*problem, options.auction);
+	if (!assignment)
+		return makeError(assignment.error().code,
+		                 "matchEdglets: " + assignment.error().message);
+	EdgletMatches out;
+	out.targetOfSource = std::move(assignment->columnOfRow);
+	out.totalCost = assignment->totalCost;
+	out.matched =
+	        static_cast<int>(std::count_if(out.targetOfSource.begin(), out.targetOfSource.end(),
+	                                       [](int j) { return j >= 0; }));
+	return out;
+}
+
+} // namespace timeslice::core
