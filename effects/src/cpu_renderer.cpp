@@ -1,0 +1,689 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/effects/cpu_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <new>
+#include <optional>
+#include <span>
+#include <string>
+#include <utility>
+
+/*
+ * CPU reference of the interpolation renderer (seed paper ch. 5).
+ *
+ * This file is the specification a GPU implementation (vertex + fragment
+ * shader) is tested against, so every step is defined exactly here.
+ *
+ * Coordinates. Image coordinates put pixel (x, y) (column x, row y, y down)
+ * at the point (x, y): integer coordinates are pixel centres. A GL renderer
+ * using window coordinates with centres at half integers adds 0.5 to the
+ * vertex positions and must not flip y (upload rows as-is and read them back
+ * as-is), otherwise the tie rule below is mirrored.
+ *
+ * Mesh. Each layer i (image I, scaled displacement D, weight w) is a regular
+ * triangle mesh with one vertex per source pixel centre, padded by one ring of
+ * vertices: vertex (x, y) for x in [-1, W], y in [-1, H]. A padded vertex takes
+ * the displacement, connectedness and depth of the nearest image pixel
+ * (clamp to edge); its texture coordinate is its own (x, y), which sampling
+ * clamps to the image, i.e. CLAMP_TO_EDGE. The ring makes an undisplaced mesh
+ * cover every output pixel (vertices at pixel centres alone would leave the
+ * last column and row on the excluded side of the top-left rule) and extends
+ * the image by one replicated pixel where it moves away from a border.
+ * Vertex position: P = (x, y) + D(clamp(x), clamp(y)), snapped to a fixed-point
+ * grid of 1/256 pixel (round half away from zero, as std::lround) and clamped
+ * to +-2^20 pixels. Vertex attributes: texture coordinate (x, y), depth
+ * z = |D| (Euclidean length, float), connectedness c (below) and D itself.
+ *
+ * Triangles. The quad with top-left vertex v00 = (x, y) and v10 = (x+1, y),
+ * v01 = (x, y+1), v11 = (x+1, y+1) is split along the v00-v11 diagonal into
+ * T0 = (v00, v10, v11) and T1 = (v00, v11, v01). Global triangle order is quad
+ * row-major (y, then x, from the padded corner (-1, -1)), T0 before T1. That
+ * is the index-buffer order a GPU draws in.
+ *
+ * Rasterisation. With positions in 1/256 pixel and integer arithmetic, the
+ * signed doubled area is A = (b - a) x (c - a) (x = 2D cross product,
+ * u.x v.y - u.y v.x). A == 0: the triangle is dropped. A < 0 (the triangle was
+ * flipped by a fold-over): b and c are swapped so that A > 0; both orientations
+ * are drawn (no culling). The edge function of edge u->v at point p is
+ * E_uv(p) = (v.x - u.x)(p.y - u.y) - (v.y - u.y)(p.x - u.x), exact in int64.
+ * Pixel centre p is covered iff for each of the edges a->b, b->c, c->a:
+ * E > 0, or E == 0 and the edge is a top or left edge, where (y down, A > 0)
+ * an edge u->v is "left" if v.y < u.y and "top" if v.y == u.y and v.x > u.x.
+ * This is the Direct3D / Vulkan top-left rule; because the arithmetic is exact
+ * and a shared edge is seen as u->v by one triangle and v->u by the other,
+ * every pixel centre inside a watertight region is covered exactly once.
+ *
+ * Interpolation. Barycentric weights l_a = E_bc(p) / A, l_b = E_ca(p) / A,
+ * l_c = E_ab(p) / A (each division done in double, then rounded to float); an
+ * attribute is q(p) = q_a + l_b (q_b - q_a) + l_c (q_c - q_a) in float
+ * (screen-linear, "noperspective"). This gives the texture coordinate s(p),
+ * the depth z(p), the connectedness c(p) and the warped displacement D(p).
+ *
+ * Regions are half-open, as with any fill rule: where a region folds over,
+ * its right (or bottom) boundary vertex lies on an edge that both the region
+ * and the flipped triangles beyond it exclude, so that pixel shows what is
+ * behind. Its left (top) boundary vertex is drawn.
+ *
+ * Depth rule. Within a layer, a fragment replaces the stored one iff
+ * z(p) > stored z (strictly: "faster in front", seed 5.2; on a tie the first
+ * fragment in global triangle order stays, as with GL_GREATER). Layers have
+ * separate depth buffers; each layer keeps one winning fragment per pixel.
+ *
+ * Sampling. The winner's colour is the bilinear sample of I at s(p): with
+ * s clamped to [0, W-1] x [0, H-1], x0 = floor(s.x), fx = s.x - x0,
+ * x1 = min(x0 + 1, W - 1) (same for y), colour =
+ * (1-fy)((1-fx) I(x0,y0) + fx I(x1,y0)) + fy((1-fx) I(x0,y1) + fx I(x1,y1))
+ * in float, per channel, on 0..255 values. Hardware GL_LINEAR quantises the
+ * weights (often to 8 bits); a shader should filter by hand with texelFetch
+ * to match to well below one grey level. Sampling the winner once is the same
+ * as sampling in the fragment shader before the depth test.
+ *
+ * Connectedness (eq. 5.3). c = 1 - div(D)^2 clamped to [0, 1], where
+ * div(D)(x, y) = (D.u(x+r, y) - D.u(x-r, y)) / (2r) + (D.v(x, y+r) - D.v(x, y-r)) / (2r)
+ * with r = connectednessRadius and indices clamped to the image (the
+ * denominator stays 2r). D is the scaled displacement, so c depends on alpha
+ * like in the paper. The renderer floors c at minConnectedness, except at
+ * vertices whose field entry was invalid (NaN in interpolatePair), which get
+ * c = 0 and zero motion.
+ *
+ * Blend (eq. 5.4 - 5.5, N layers). Layers with w = 0 are not drawn. For each
+ * output pixel p, over the layers that cover p:
+ *   out(p) = sum_i w_i c_i(p) I_i(s_i(p)) / sum_i w_i c_i(p)
+ * accumulated in float in layer order. If the denominator is 0 (no layer
+ * covers p, or all covering fragments have c = 0), out(p) is the weighted
+ * average of the layers' un-warped pixels, sum_i w_i I_i(p).
+ *
+ * Feathering (5.3, when enabled). A pixel p is marked if some drawn layer
+ * covers p and one of its 4-neighbours q and |D_i(p) - D_i(q)| >
+ * featherThreshold (Euclidean, on the interpolated warped displacement). The
+ * mark is dilated by one pixel (3x3). At marked pixels only, the float blend
+ * is replaced by its 3x3 binomial low-pass ([1 2 1]^T [1 2 1] / 16, indices
+ * clamped to the image), reading the unfiltered blend. All other pixels are
+ * unchanged, so no pixel farther than two pixels from a discontinuity changes.
+ *
+ * Output. Each channel is rounded to the nearest integer (ties to even, as
+ * cvRound) and saturated to 0..255, CV_8UC3.
+ *
+ * Parallelism. The output is split into fixed bands of 16 rows. A band draws,
+ * in global triangle order, every triangle whose bounding box reaches its rows,
+ * into its own rows only. Triangles are binned hierarchically: each quad row is
+ * cut into segments of 64 quads whose output row range is precomputed; a band
+ * skips the segments that miss it and clips each triangle's bounding box to
+ * its rows. A pixel's result depends only on the ordered triangles covering it,
+ * so the output is identical for any thread count. The per-pixel passes
+ * (connectedness, accumulation, blend, feathering) have no cross-pixel writes.
+ */
+
+namespace timeslice::effects {
+namespace {
+
+constexpr int kSubpixelBits = 8;
+constexpr int64_t kSubpixelOne = int64_t { 1 } << kSubpixelBits;
+constexpr double kMaxCoordinate = double(1 << 20);
+constexpr int kBandRows = 16;
+constexpr int kSegmentQuads = 64;
+
+/// One layer as the renderer sees it, after validation.
+struct LayerInput {
+	cv::Mat image; ///< CV_8UC3.
+	cv::Mat displacement; ///< CV_32FC2, finite.
+	float weight = 0.0f;
+	cv::Mat invalid; ///< CV_8U, nonzero where the vertex has c = 0; may be empty.
+};
+
+template <typename T> std::unique_ptr<T[]> uninitialised(std::size_t n)
+{
+	return std::make_unique_for_overwrite<T[]>(n);
+}
+
+/// floor(v / 2^kSubpixelBits) and ceil(v / 2^kSubpixelBits) for fixed-point v.
+inline int64_t floorPixel(int64_t v)
+{
+	return v >> kSubpixelBits;
+}
+inline int64_t ceilPixel(int64_t v)
+{
+	return (v + kSubpixelOne - 1) >> kSubpixelBits;
+}
+
+/// Padded per-vertex data of one layer's mesh: (W + 2) x (H + 2) vertices.
+struct Mesh {
+	int cols = 0;
+	int rows = 0;
+	int segments = 0; ///< Segments of kSegmentQuads quads per quad row.
+	std::unique_ptr<int32_t[]> x, y; ///< Output position, 1/256 pixel.
+	std::unique_ptr<float[]> depth, conn, du, dv;
+	/// Per vertex row and segment: lowest and highest fixed-point y of the
+	/// segment's vertices in that row.
+	std::unique_ptr<int32_t[]> segLow, segHigh;
+};
+
+/// Per-pixel winning fragment of one layer (depth < 0: not covered).
+struct Fragments {
+	std::unique_ptr<float[]> depth, sx, sy, conn, du, dv;
+
+	explicit Fragments(std::size_t n)
+	    : depth(uninitialised<float>(n)), sx(uninitialised<float>(n)),
+	      sy(uninitialised<float>(n)), conn(uninitialised<float>(n)),
+	      du(uninitialised<float>(n)), dv(uninitialised<float>(n))
+	{}
+};
+
+void buildMesh(const LayerInput &layer, const RenderOptions &options, Mesh &mesh)
+{
+	const int width = layer.displacement.cols;
+	const int height = layer.displacement.rows;
+	mesh.cols = width + 2;
+	mesh.rows = height + 2;
+	mesh.segments = (mesh.cols - 1 + kSegmentQuads - 1) / kSegmentQuads;
+	const std::size_t count = std::size_t(mesh.cols) * mesh.rows;
+	mesh.x = uninitialised<int32_t>(count);
+	mesh.y = uninitialised<int32_t>(count);
+	mesh.depth = uninitialised<float>(count);
+	mesh.conn = uninitialised<float>(count);
+	mesh.du = uninitialised<float>(count);
+	mesh.dv = uninitialised<float>(count);
+	mesh.segLow = uninitialised<int32_t>(std::size_t(mesh.rows) * mesh.segments);
+	mesh.segHigh = uninitialised<int32_t>(std::size_t(mesh.rows) * mesh.segments);
+
+	const cv::Mat conn = connectedness(layer.displacement, options.connectednessRadius);
+	const float floorC = options.minConnectedness;
+
+	cv::parallel_for_(cv::Range(0, mesh.rows), [&](const cv::Range &range) {
+		for (int vy = range.start; vy < range.end; ++vy) {
+			const int sy = std::clamp(vy - 1, 0, height - 1);
+			const auto *d = layer.displacement.ptr<cv::Vec2f>(sy);
+			const float *c = conn.ptr<float>(sy);
+			const uint8_t *bad =
+			        layer.invalid.empty() ? nullptr : layer.invalid.ptr<uint8_t>(sy);
+			const std::size_t row = std::size_t(vy) * mesh.cols;
+			for (int vx = 0; vx < mesh.cols; ++vx) {
+				const int sx = std::clamp(vx - 1, 0, width - 1);
+				const float u = d[sx][0];
+				const float v = d[sx][1];
+				const double px = std::clamp(double(vx - 1) + u, -kMaxCoordinate,
+				                             kMaxCoordinate);
+				const double py = std::clamp(double(vy - 1) + v, -kMaxCoordinate,
+				                             kMaxCoordinate);
+				const std::size_t i = row + vx;
+				mesh.x[i] = int32_t(std::lround(px * double(kSubpixelOne)));
+				mesh.y[i] = int32_t(std::lround(py * double(kSubpixelOne)));
+				mesh.depth[i] = std::sqrt(u * u + v * v);
+				mesh.conn[i] = (bad && bad[sx]) ? 0.0f : std::max(c[sx], floorC);
+				mesh.du[i] = u;
+				mesh.dv[i] = v;
+			}
+			for (int s = 0; s < mesh.segments; ++s) {
+				const int begin = s * kSegmentQuads;
+				const int end = std::min(begin + kSegmentQuads, mesh.cols - 1);
+				int32_t low = mesh.y[row + begin];
+				int32_t high = low;
+				for (int vx = begin + 1; vx <= end; ++vx) {
+					low = std::min(low, mesh.y[row + vx]);
+					high = std::max(high, mesh.y[row + vx]);
+				}
+				mesh.segLow[std::size_t(vy) * mesh.segments + s] = low;
+				mesh.segHigh[std::size_t(vy) * mesh.segments + s] = high;
+			}
+		}
+	});
+}
+
+/// Draws triangles of one mesh into the rows [rowBegin, rowEnd) of a layer's
+/// fragment buffer.
+class BandRasteriser
+{
+public:
+	BandRasteriser(const Mesh &mesh, Fragments &out, int width, int rowBegin, int rowEnd)
+	    : mesh_(mesh), out_(out), width_(width), rowBegin_(rowBegin), rowEnd_(rowEnd)
+	{}
+
+	void run()
+	{
+		for (std::size_t i = std::size_t(rowBegin_) * width_;
+		     i < std::size_t(rowEnd_) * width_; ++i)
+			out_.depth[i] = -1.0f;
+
+		const int64_t bandLow = int64_t(rowBegin_) << kSubpixelBits;
+		const int64_t bandHigh = int64_t(rowEnd_ - 1) << kSubpixelBits;
+		const int cols = mesh_.cols;
+		for (int qy = 0; qy + 1 < mesh_.rows; ++qy) {
+			const int32_t *low0 = &mesh_.segLow[std::size_t(qy) * mesh_.segments];
+			const int32_t *low1 = low0 + mesh_.segments;
+			const int32_t *high0 = &mesh_.segHigh[std::size_t(qy) * mesh_.segments];
+			const int32_t *high1 = high0 + mesh_.segments;
+			for (int s = 0; s < mesh_.segments; ++s) {
+				// The segment's triangles lie within [low, high] in y; it
+				// matters only if a pixel-centre row of the band is inside.
+				if (std::max(high0[s], high1[s]) < bandLow ||
+				    std::min(low0[s], low1[s]) > bandHigh)
+					continue;
+				const int begin = s * kSegmentQuads;
+				const int end = std::min(begin + kSegmentQuads, cols - 1);
+				for (int qx = begin; qx < end; ++qx) {
+					const int i00 = qy * cols + qx;
+					const int i10 = i00 + 1;
+					const int i01 = i00 + cols;
+					const int i11 = i01 + 1;
+					const float sx = float(qx - 1);
+					const float sy = float(qy - 1);
+					triangle(i00, sx, sy, i10, sx + 1.0f, sy, i11, sx + 1.0f,
+					         sy + 1.0f);
+					triangle(i00, sx, sy, i11, sx + 1.0f, sy + 1.0f, i01, sx,
+					         sy + 1.0f);
+				}
+			}
+		}
+	}
+
+private:
+	static bool topLeft(int64_t ux, int64_t uy, int64_t vx, int64_t vy)
+	{
+		return vy < uy || (vy == uy && vx > ux);
+	}
+
+	void triangle(int ia, float sxa, float sya, int ib, float sxb, float syb, int ic, float sxc,
+	              float syc)
+	{
+		int64_t ax = mesh_.x[ia], ay = mesh_.y[ia];
+		int64_t bx = mesh_.x[ib], by = mesh_.y[ib];
+		int64_t cx = mesh_.x[ic], cy = mesh_.y[ic];
+		int64_t area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+		if (area == 0)
+			return;
+		if (area < 0) {
+			std::swap(ib, ic);
+			std::swap(bx, cx);
+			std::swap(by, cy);
+			std::swap(sxb, sxc);
+			std::swap(syb, syc);
+			area = -area;
+		}
+
+		const int64_t px0 = std::max<int64_t>(0, ceilPixel(std::min({ ax, bx, cx })));
+		const int64_t px1 =
+		        std::min<int64_t>(width_ - 1, floorPixel(std::max({ ax, bx, cx })));
+		const int64_t py0 =
+		        std::max<int64_t>(rowBegin_, ceilPixel(std::min({ ay, by, cy })));
+		const int64_t py1 =
+		        std::min<int64_t>(rowEnd_ - 1, floorPixel(std::max({ ay, by, cy })));
+		if (px0 > px1 || py0 > py1)
+			return;
+
+		// Edge u->v: E(p) = ex (p.y - u.y) - ey (p.x - u.x). Stepping one
+		// pixel adds -ey * one in x and ex * one in y. The bias makes
+		// "E + bias >= 0" mean "E > 0, or E == 0 on a top-left edge".
+		const int64_t ex0 = cx - bx, ey0 = cy - by; // b->c, weight of a
+		const int64_t ex1 = ax - cx, ey1 = ay - cy; // c->a, weight of b
+		const int64_t ex2 = bx - ax, ey2 = by - ay; // a->b, weight of c
+		const int64_t bias0 = topLeft(bx, by, cx, cy) ? 0 : -1;
+		const int64_t bias1 = topLeft(cx, cy, ax, ay) ? 0 : -1;
+		const int64_t bias2 = topLeft(ax, ay, bx, by) ? 0 : -1;
+		const int64_t startX = px0 << kSubpixelBits;
+		const int64_t startY = py0 << kSubpixelBits;
+		int64_t row0 = ex0 * (startY - by) - ey0 * (startX - bx);
+		int64_t row1 = ex1 * (startY - cy) - ey1 * (startX - cx);
+		int64_t row2 = ex2 * (startY - ay) - ey2 * (startX - ax);
+		const int64_t stepX0 = -ey0 * kSubpixelOne, stepY0 = ex0 * kSubpixelOne;
+		const int64_t stepX1 = -ey1 * kSubpixelOne, stepY1 = ex1 * kSubpixelOne;
+		const int64_t stepX2 = -ey2 * kSubpixelOne, stepY2 = ex2 * kSubpixelOne;
+
+		const double areaD = double(area);
+		const float za = mesh_.depth[ia], dzb = mesh_.depth[ib] - za,
+		            dzc = mesh_.depth[ic] - za;
+		const float ca = mesh_.conn[ia], dcb = mesh_.conn[ib] - ca,
+		            dcc = mesh_.conn[ic] - ca;
+		const float ua = mesh_.du[ia], dub = mesh_.du[ib] - ua, duc = mesh_.du[ic] - ua;
+		const float va = mesh_.dv[ia], dvb = mesh_.dv[ib] - va, dvc = mesh_.dv[ic] - va;
+		const float dsxb = sxb - sxa, dsxc = sxc - sxa;
+		const float dsyb = syb - sya, dsyc = syc - sya;
+
+		for (int64_t py = py0; py <= py1; ++py) {
+			int64_t e0 = row0, e1 = row1, e2 = row2;
+			const std::size_t rowIndex = std::size_t(py) * width_;
+			for (int64_t px = px0; px <= px1; ++px) {
+				if (((e0 + bias0) | (e1 + bias1) | (e2 + bias2)) >= 0) {
+					const float lb = float(double(e1) / areaD);
+					const float lc = float(double(e2) / areaD);
+					const float z = za + lb * dzb + lc * dzc;
+					const std::size_t p = rowIndex + std::size_t(px);
+					if (z > out_.depth[p]) {
+						out_.depth[p] = z;
+						out_.sx[p] = sxa + lb * dsxb + lc * dsxc;
+						out_.sy[p] = sya + lb * dsyb + lc * dsyc;
+						out_.conn[p] = ca + lb * dcb + lc * dcc;
+						out_.du[p] = ua + lb * dub + lc * duc;
+						out_.dv[p] = va + lb * dvb + lc * dvc;
+					}
+				}
+				e0 += stepX0;
+				e1 += stepX1;
+				e2 += stepX2;
+			}
+			row0 += stepY0;
+			row1 += stepY1;
+			row2 += stepY2;
+		}
+	}
+
+	const Mesh &mesh_;
+	Fragments &out_;
+	int width_;
+	int rowBegin_;
+	int rowEnd_;
+};
+
+/// Bilinear sample of a CV_8UC3 image at (x, y), clamped to the image.
+inline cv::Vec3f sampleBilinear(const cv::Mat &image, float x, float y)
+{
+	x = std::clamp(x, 0.0f, float(image.cols - 1));
+	y = std::clamp(y, 0.0f, float(image.rows - 1));
+	const int x0 = int(std::floor(x));
+	const int y0 = int(std::floor(y));
+	const float fx = x - float(x0);
+	const float fy = y - float(y0);
+	const int x1 = std::min(x0 + 1, image.cols - 1);
+	const int y1 = std::min(y0 + 1, image.rows - 1);
+	const uint8_t *r0 = image.ptr<uint8_t>(y0);
+	const uint8_t *r1 = image.ptr<uint8_t>(y1);
+	cv::Vec3f out;
+	for (int k = 0; k < 3; ++k) {
+		const float top = (1.0f - fx) * float(r0[3 * x0 + k]) + fx * float(r0[3 * x1 + k]);
+		const float bottom =
+		        (1.0f - fx) * float(r1[3 * x0 + k]) + fx * float(r1[3 * x1 + k]);
+		out[k] = (1.0f - fy) * top + fy * bottom;
+	}
+	return out;
+}
+
+core::Result<cv::Mat> render(std::span<const LayerInput> layers, const RenderOptions &options)
+{
+	const int width = layers.front().image.cols;
+	const int height = layers.front().image.rows;
+	const std::size_t pixels = std::size_t(width) * height;
+
+	// num (3 floats) and den per pixel, accumulated layer by layer.
+	cv::Mat num(height, width, CV_32FC3, cv::Scalar::all(0));
+	cv::Mat den(height, width, CV_32F, cv::Scalar::all(0));
+	cv::Mat marks(height, width, CV_8U, cv::Scalar::all(0));
+	Fragments frags(pixels);
+	Mesh mesh;
+	const float threshold2 = options.featherThreshold * options.featherThreshold;
+	const int bands = (height + kBandRows - 1) / kBandRows;
+
+	for (const LayerInput &layer : layers) {
+		if (!(layer.weight > 0.0f))
+			continue;
+		buildMesh(layer, options, mesh);
+		cv::parallel_for_(
+		        cv::Range(0, bands),
+		        [&](const cv::Range &range) {
+			        for (int band = range.start; band < range.end; ++band) {
+				        BandRasteriser(mesh, frags, width, band * kBandRows,
+				                       std::min(height, (band + 1) * kBandRows))
+				                .run();
+			        }
+		        },
+		        bands);
+
+		const float w = layer.weight;
+		cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+			for (int y = range.start; y < range.end; ++y) {
+				auto *n = num.ptr<cv::Vec3f>(y);
+				auto *d = den.ptr<float>(y);
+				uint8_t *m = marks.ptr<uint8_t>(y);
+				const std::size_t row = std::size_t(y) * width;
+				for (int x = 0; x < width; ++x) {
+					const std::size_t p = row + x;
+					if (frags.depth[p] < 0.0f)
+						continue;
+					const float wc = w * frags.conn[p];
+					if (wc > 0.0f) {
+						n[x] += wc * sampleBilinear(layer.image,
+						                            frags.sx[p],
+						                            frags.sy[p]);
+						d[x] += wc;
+					}
+					if (!options.feather || m[x])
+						continue;
+					const auto differs = [&](std::size_t q) {
+						if (frags.depth[q] < 0.0f)
+							return false;
+						const float a = frags.du[p] - frags.du[q];
+						const float b = frags.dv[p] - frags.dv[q];
+						return a * a + b * b > threshold2;
+					};
+					if ((x > 0 && differs(p - 1)) ||
+					    (x + 1 < width && differs(p + 1)) ||
+					    (y > 0 && differs(p - width)) ||
+					    (y + 1 < height && differs(p + width)))
+						m[x] = 1;
+				}
+			}
+		});
+	}
+
+	// Resolve the blend in place in num.
+	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+		for (int y = range.start; y < range.end; ++y) {
+			auto *n = num.ptr<cv::Vec3f>(y);
+			const float *d = den.ptr<float>(y);
+			for (int x = 0; x < width; ++x) {
+				if (d[x] > 0.0f) {
+					n[x] *= 1.0f / d[x];
+					continue;
+				}
+				cv::Vec3f fallback(0.0f, 0.0f, 0.0f);
+				for (const LayerInput &layer : layers) {
+					const cv::Vec3b &c = layer.image.at<cv::Vec3b>(y, x);
+					fallback += layer.weight * cv::Vec3f(c[0], c[1], c[2]);
+				}
+				n[x] = fallback;
+			}
+		}
+	});
+
+	cv::Mat out(height, width, CV_8UC3);
+	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+		for (int y = range.start; y < range.end; ++y) {
+			const int ym = std::max(y - 1, 0);
+			const int yp = std::min(y + 1, height - 1);
+			const auto *n = num.ptr<cv::Vec3f>(y);
+			const auto *nm = num.ptr<cv::Vec3f>(ym);
+			const auto *np = num.ptr<cv::Vec3f>(yp);
+			const uint8_t *m = marks.ptr<uint8_t>(y);
+			const uint8_t *mm = marks.ptr<uint8_t>(ym);
+			const uint8_t *mp = marks.ptr<uint8_t>(yp);
+			auto *o = out.ptr<cv::Vec3b>(y);
+			for (int x = 0; x < width; ++x) {
+				const int xm = std::max(x - 1, 0);
+				const int xp = std::min(x + 1, width - 1);
+				cv::Vec3f c = n[x];
+				if (options.feather && (m[xm] | m[x] | m[xp] | mm[xm] | mm[x] |
+				                        mm[xp] | mp[xm] | mp[x] | mp[xp])) {
+					const cv::Vec3f top = nm[xm] + 2.0f * nm[x] + nm[xp];
+					const cv::Vec3f mid = n[xm] + 2.0f * n[x] + n[xp];
+					const cv::Vec3f bottom = np[xm] + 2.0f * np[x] + np[xp];
+					c = (top + 2.0f * mid + bottom) * (1.0f / 16.0f);
+				}
+				o[x] = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]),
+				                 cv::saturate_cast<uint8_t>(c[1]),
+				                 cv::saturate_cast<uint8_t>(c[2]));
+			}
+		}
+	});
+	return out;
+}
+
+std::unexpected<core::Error> invalid(std::string message)
+{
+	return core::makeError(core::ErrorCode::InvalidArgument, std::move(message));
+}
+
+std::optional<std::string> checkOptions(const RenderOptions &options)
+{
+	RenderOptions copy = options;
+	const core::Validation v = copy.validate();
+	if (!v.ok())
+		return "render options: " + v.message;
+	return std::nullopt;
+}
+
+std::string describe(const cv::Mat &m)
+{
+	return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " " +
+	       cv::typeToString(m.type());
+}
+
+} // namespace
+
+cv::Mat connectedness(const cv::Mat &displacement, int radius)
+{
+	if (displacement.empty() || displacement.type() != CV_32FC2 || radius < 1)
+		return {};
+	const int width = displacement.cols;
+	const int height = displacement.rows;
+	cv::Mat out(height, width, CV_32F);
+	const float scale = 1.0f / float(2 * radius);
+	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+		for (int y = range.start; y < range.end; ++y) {
+			const auto *row = displacement.ptr<cv::Vec2f>(y);
+			const auto *up = displacement.ptr<cv::Vec2f>(std::max(y - radius, 0));
+			const auto *down =
+			        displacement.ptr<cv::Vec2f>(std::min(y + radius, height - 1));
+			float *c = out.ptr<float>(y);
+			for (int x = 0; x < width; ++x) {
+				const float du = row[std::min(x + radius, width - 1)][0] -
+				                 row[std::max(x - radius, 0)][0];
+				const float dv = down[x][1] - up[x][1];
+				const float div = du * scale + dv * scale;
+				const float value = 1.0f - div * div;
+				// A non-finite divergence (NaN input) means no reliable mesh.
+				c[x] = std::isfinite(value) ? std::clamp(value, 0.0f, 1.0f) : 0.0f;
+			}
+		}
+	});
+	return out;
+}
+
+core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
+                                   const RenderOptions &options)
+{
+	try {
+		if (auto problem = checkOptions(options))
+			return invalid(*problem);
+		if (layers.empty())
+			return invalid("renderLayers: no layers");
+		const cv::Mat &first = layers.front().image;
+		if (first.empty() || first.type() != CV_8UC3)
+			return invalid(
+			        "renderLayers: layer 0 image must be a non-empty CV_8UC3, got " +
+			        describe(first));
+		double sum = 0.0;
+		std::vector<LayerInput> inputs;
+		inputs.reserve(layers.size());
+		for (std::size_t i = 0; i < layers.size(); ++i) {
+			const WarpLayer &layer = layers[i];
+			const std::string name = "renderLayers: layer " + std::to_string(i);
+			if (layer.image.type() != CV_8UC3 || layer.image.size() != first.size())
+				return invalid(name + " image must be CV_8UC3 of " +
+				               describe(first) + "'s size, got " +
+				               describe(layer.image));
+			if (layer.displacement.type() != CV_32FC2 ||
+			    layer.displacement.size() != first.size())
+				return invalid(
+				        name +
+				        " displacement must be CV_32FC2 of the image size, got " +
+				        describe(layer.displacement));
+			if (!cv::checkRange(layer.displacement, true))
+				return invalid(name +
+				               " displacement has non-finite (NaN or inf) entries");
+			if (!std::isfinite(layer.weight) || layer.weight < 0.0f)
+				return invalid(name + " weight must be finite and >= 0, got " +
+				               std::to_string(layer.weight));
+			sum += layer.weight;
+			inputs.push_back(
+			        LayerInput { layer.image, layer.displacement, layer.weight, {} });
+		}
+		if (std::abs(sum - 1.0) > 1e-4)
+			return invalid(
+			        "renderLayers: layer weights must sum to 1 (within 1e-4), got " +
+			        std::to_string(sum));
+		return render(inputs, options);
+	} catch (const cv::Exception &e) {
+		return invalid(std::string("renderLayers: OpenCV error: ") + e.what());
+	} catch (const std::bad_alloc &) {
+		return invalid("renderLayers: out of memory");
+	}
+}
+
+core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
+                                      const cv::Mat &flowBToA, float alpha,
+                                      const RenderOptions &options)
+{
+	try {
+		if (auto problem = checkOptions(options))
+			return invalid(*problem);
+		if (a.empty() || a.type() != CV_8UC3)
+			return invalid(
+			        "interpolatePair: image a must be a non-empty CV_8UC3, got " +
+			        describe(a));
+		if (b.type() != CV_8UC3 || b.size() != a.size())
+			return invalid("interpolatePair: image b must be CV_8UC3 of a's size (" +
+			               describe(a) + "), got " + describe(b));
+		if (flowAToB.type() != CV_32FC2 || flowAToB.size() != a.size())
+			return invalid("interpolatePair: flowAToB must be CV_32FC2 of the image "
+			               "size, got " +
+			               describe(flowAToB));
+		if (flowBToA.type() != CV_32FC2 || flowBToA.size() != a.size())
+			return invalid("interpolatePair: flowBToA must be CV_32FC2 of the image "
+			               "size, got " +
+			               describe(flowBToA));
+		if (!(alpha >= 0.0f && alpha <= 1.0f))
+			return invalid("interpolatePair: alpha must be in [0, 1], got " +
+			               std::to_string(alpha));
+
+		// Scale each field to the output time; non-finite entries become zero
+		// motion and are flagged so their vertices get zero connectedness.
+		const auto prepare = [](const cv::Mat &flow, float scale, cv::Mat &scaled,
+		                        cv::Mat &bad) {
+			scaled.create(flow.size(), CV_32FC2);
+			bad.create(flow.size(), CV_8U);
+			bool any = false;
+			for (int y = 0; y < flow.rows; ++y) {
+				const auto *f = flow.ptr<cv::Vec2f>(y);
+				auto *s = scaled.ptr<cv::Vec2f>(y);
+				uint8_t *m = bad.ptr<uint8_t>(y);
+				for (int x = 0; x < flow.cols; ++x) {
+					const bool ok =
+					        std::isfinite(f[x][0]) && std::isfinite(f[x][1]);
+					s[x] = ok ? cv::Vec2f(scale * f[x][0], scale * f[x][1])
+					          : cv::Vec2f(0.0f, 0.0f);
+					m[x] = ok ? 0 : 1;
+					any |= !ok;
+				}
+			}
+			if (!any)
+				bad.release();
+		};
+		std::vector<LayerInput> inputs(2);
+		inputs[0].image = a;
+		inputs[0].weight = 1.0f - alpha;
+		inputs[1].image = b;
+		inputs[1].weight = alpha;
+		prepare(flowAToB, alpha, inputs[0].displacement, inputs[0].invalid);
+		prepare(flowBToA, 1.0f - alpha, inputs[1].displacement, inputs[1].invalid);
+		return render(inputs, options);
+	} catch (const cv::Exception &e) {
+		return invalid(std::string("interpolatePair: OpenCV error: ") + e.what());
+	} catch (const std::bad_alloc &) {
+		return invalid("interpolatePair: out of memory");
+	}
+}
+
+} // namespace timeslice::effects
