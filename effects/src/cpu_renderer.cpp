@@ -128,12 +128,15 @@ constexpr double kMaxCoordinate = double(1 << 20);
 constexpr int kBandRows = 16;
 constexpr int kSegmentQuads = 64;
 
-/// One layer as the renderer sees it, after validation.
+/// One layer as the renderer sees it, after validation. The displacement
+/// drawn is scale * field; with allowInvalid, entries with a non-finite
+/// component become zero motion with zero connectedness.
 struct LayerInput {
 	cv::Mat image; ///< CV_8UC3.
-	cv::Mat displacement; ///< CV_32FC2, finite.
+	cv::Mat field; ///< CV_32FC2.
+	float scale = 1.0f;
 	float weight = 0.0f;
-	cv::Mat invalid; ///< CV_8U, nonzero where the vertex has c = 0; may be empty.
+	bool allowInvalid = false;
 };
 
 template <typename T> std::unique_ptr<T[]> uninitialised(std::size_t n)
@@ -151,81 +154,152 @@ inline int64_t ceilPixel(int64_t v)
 	return (v + kSubpixelOne - 1) >> kSubpixelBits;
 }
 
-/// Padded per-vertex data of one layer's mesh: (W + 2) x (H + 2) vertices.
+/// Eq. 5.3 from the central differences du = u(x+r) - u(x-r) and
+/// dv = v(y+r) - v(y-r); invTwoR = 1 / (2r). Shared by connectedness() and the
+/// mesh so that both give the same bits.
+inline float connectednessOf(float du, float dv, float invTwoR)
+{
+	const float div = du * invTwoR + dv * invTwoR;
+	const float value = 1.0f - div * div;
+	// A non-finite divergence (NaN or inf input) means no reliable mesh.
+	return std::isfinite(value) ? std::clamp(value, 0.0f, 1.0f) : 0.0f;
+}
+
+struct Vertex {
+	int32_t x, y; ///< Output position, 1/256 pixel.
+	float depth, conn, du, dv;
+};
+
+/// Winning fragment of one layer at one pixel (depth < 0: not covered).
+struct Fragment {
+	float depth, sx, sy, conn, du, dv;
+};
+
+/// Blend accumulators of one pixel.
+struct Accumulator {
+	cv::Vec3f num;
+	float den;
+};
+
+/// A grow-only buffer: the renderer's working memory (about 70 bytes per
+/// pixel) is kept per calling thread, because first-touch page faults on
+/// fresh allocations cost as much as the rendering itself.
+template <typename T> class ScratchBuffer
+{
+public:
+	T *get(std::size_t n)
+	{
+		if (n > size_) {
+			data_.reset();
+			data_ = uninitialised<T>(n);
+			size_ = n;
+		}
+		return data_.get();
+	}
+
+private:
+	std::unique_ptr<T[]> data_;
+	std::size_t size_ = 0;
+};
+
+struct Scratch {
+	ScratchBuffer<Vertex> vertices;
+	ScratchBuffer<int32_t> segLow, segHigh;
+	ScratchBuffer<Fragment> fragments;
+	ScratchBuffer<Accumulator> accumulators;
+	ScratchBuffer<uint8_t> marks;
+};
+
+/// Padded mesh of one layer: (W + 2) x (H + 2) vertices.
 struct Mesh {
 	int cols = 0;
 	int rows = 0;
 	int segments = 0; ///< Segments of kSegmentQuads quads per quad row.
-	std::unique_ptr<int32_t[]> x, y; ///< Output position, 1/256 pixel.
-	std::unique_ptr<float[]> depth, conn, du, dv;
+	Vertex *vertices = nullptr;
 	/// Per vertex row and segment: lowest and highest fixed-point y of the
 	/// segment's vertices in that row.
-	std::unique_ptr<int32_t[]> segLow, segHigh;
-};
+	int32_t *segLow = nullptr;
+	int32_t *segHigh = nullptr;
 
-/// Per-pixel winning fragment of one layer (depth < 0: not covered).
-struct Fragments {
-	std::unique_ptr<float[]> depth, sx, sy, conn, du, dv;
-
-	explicit Fragments(std::size_t n)
-	    : depth(uninitialised<float>(n)), sx(uninitialised<float>(n)),
-	      sy(uninitialised<float>(n)), conn(uninitialised<float>(n)),
-	      du(uninitialised<float>(n)), dv(uninitialised<float>(n))
+	Mesh(int width, int height, Scratch &scratch)
+	    : cols(width + 2), rows(height + 2),
+	      segments((cols - 1 + kSegmentQuads - 1) / kSegmentQuads),
+	      vertices(scratch.vertices.get(std::size_t(cols) * rows)),
+	      segLow(scratch.segLow.get(std::size_t(rows) * segments)),
+	      segHigh(scratch.segHigh.get(std::size_t(rows) * segments))
 	{}
 };
 
 void buildMesh(const LayerInput &layer, const RenderOptions &options, Mesh &mesh)
 {
-	const int width = layer.displacement.cols;
-	const int height = layer.displacement.rows;
-	mesh.cols = width + 2;
-	mesh.rows = height + 2;
-	mesh.segments = (mesh.cols - 1 + kSegmentQuads - 1) / kSegmentQuads;
-	const std::size_t count = std::size_t(mesh.cols) * mesh.rows;
-	mesh.x = uninitialised<int32_t>(count);
-	mesh.y = uninitialised<int32_t>(count);
-	mesh.depth = uninitialised<float>(count);
-	mesh.conn = uninitialised<float>(count);
-	mesh.du = uninitialised<float>(count);
-	mesh.dv = uninitialised<float>(count);
-	mesh.segLow = uninitialised<int32_t>(std::size_t(mesh.rows) * mesh.segments);
-	mesh.segHigh = uninitialised<int32_t>(std::size_t(mesh.rows) * mesh.segments);
+	const int width = layer.field.cols;
+	const int height = layer.field.rows;
+	const int cols = mesh.cols;
+	Vertex *vertices = mesh.vertices;
+	const float scale = layer.scale;
 
-	const cv::Mat conn = connectedness(layer.displacement, options.connectednessRadius);
+	// Pass 1: the scaled displacement of every interior vertex.
+	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+		for (int y = range.start; y < range.end; ++y) {
+			const auto *f = layer.field.ptr<cv::Vec2f>(y);
+			Vertex *v = vertices + std::size_t(y + 1) * cols + 1;
+			for (int x = 0; x < width; ++x) {
+				const bool ok = std::isfinite(f[x][0]) && std::isfinite(f[x][1]);
+				v[x].du = ok ? scale * f[x][0] : 0.0f;
+				v[x].dv = ok ? scale * f[x][1] : 0.0f;
+			}
+		}
+	});
+
+	// Pass 2: connectedness, position and depth of every vertex, the ring
+	// copying its nearest interior vertex. Reads only interior du, dv, which
+	// this pass does not write.
+	const int r = options.connectednessRadius;
+	const float invTwoR = 1.0f / float(2 * r);
 	const float floorC = options.minConnectedness;
-
 	cv::parallel_for_(cv::Range(0, mesh.rows), [&](const cv::Range &range) {
 		for (int vy = range.start; vy < range.end; ++vy) {
 			const int sy = std::clamp(vy - 1, 0, height - 1);
-			const auto *d = layer.displacement.ptr<cv::Vec2f>(sy);
-			const float *c = conn.ptr<float>(sy);
-			const uint8_t *bad =
-			        layer.invalid.empty() ? nullptr : layer.invalid.ptr<uint8_t>(sy);
-			const std::size_t row = std::size_t(vy) * mesh.cols;
-			for (int vx = 0; vx < mesh.cols; ++vx) {
+			const auto *f = layer.field.ptr<cv::Vec2f>(sy);
+			const Vertex *src = vertices + std::size_t(sy + 1) * cols + 1;
+			const Vertex *up =
+			        vertices + std::size_t(std::max(sy - r, 0) + 1) * cols + 1;
+			const Vertex *down =
+			        vertices + std::size_t(std::min(sy + r, height - 1) + 1) * cols + 1;
+			Vertex *row = vertices + std::size_t(vy) * cols;
+			const bool ringRow = vy == 0 || vy == mesh.rows - 1;
+			for (int vx = 0; vx < cols; ++vx) {
 				const int sx = std::clamp(vx - 1, 0, width - 1);
-				const float u = d[sx][0];
-				const float v = d[sx][1];
+				const float u = src[sx].du;
+				const float v = src[sx].dv;
+				const float c =
+				        connectednessOf(src[std::min(sx + r, width - 1)].du -
+				                                src[std::max(sx - r, 0)].du,
+				                        down[sx].dv - up[sx].dv, invTwoR);
+				const bool bad = layer.allowInvalid && !(std::isfinite(f[sx][0]) &&
+				                                         std::isfinite(f[sx][1]));
+				Vertex &out = row[vx];
+				if (ringRow || vx == 0 || vx == cols - 1) {
+					out.du = u;
+					out.dv = v;
+				}
 				const double px = std::clamp(double(vx - 1) + u, -kMaxCoordinate,
 				                             kMaxCoordinate);
 				const double py = std::clamp(double(vy - 1) + v, -kMaxCoordinate,
 				                             kMaxCoordinate);
-				const std::size_t i = row + vx;
-				mesh.x[i] = int32_t(std::lround(px * double(kSubpixelOne)));
-				mesh.y[i] = int32_t(std::lround(py * double(kSubpixelOne)));
-				mesh.depth[i] = std::sqrt(u * u + v * v);
-				mesh.conn[i] = (bad && bad[sx]) ? 0.0f : std::max(c[sx], floorC);
-				mesh.du[i] = u;
-				mesh.dv[i] = v;
+				out.x = cvRound(px * double(kSubpixelOne));
+				out.y = cvRound(py * double(kSubpixelOne));
+				out.depth = std::sqrt(u * u + v * v);
+				out.conn = bad ? 0.0f : std::max(c, floorC);
 			}
 			for (int s = 0; s < mesh.segments; ++s) {
 				const int begin = s * kSegmentQuads;
-				const int end = std::min(begin + kSegmentQuads, mesh.cols - 1);
-				int32_t low = mesh.y[row + begin];
+				const int end = std::min(begin + kSegmentQuads, cols - 1);
+				int32_t low = row[begin].y;
 				int32_t high = low;
 				for (int vx = begin + 1; vx <= end; ++vx) {
-					low = std::min(low, mesh.y[row + vx]);
-					high = std::max(high, mesh.y[row + vx]);
+					low = std::min(low, row[vx].y);
+					high = std::max(high, row[vx].y);
 				}
 				mesh.segLow[std::size_t(vy) * mesh.segments + s] = low;
 				mesh.segHigh[std::size_t(vy) * mesh.segments + s] = high;
@@ -234,12 +308,12 @@ void buildMesh(const LayerInput &layer, const RenderOptions &options, Mesh &mesh
 	});
 }
 
-/// Draws triangles of one mesh into the rows [rowBegin, rowEnd) of a layer's
-/// fragment buffer.
+/// Draws the triangles of one mesh into the rows [rowBegin, rowEnd) of a
+/// layer's fragment buffer.
 class BandRasteriser
 {
 public:
-	BandRasteriser(const Mesh &mesh, Fragments &out, int width, int rowBegin, int rowEnd)
+	BandRasteriser(const Mesh &mesh, Fragment *out, int width, int rowBegin, int rowEnd)
 	    : mesh_(mesh), out_(out), width_(width), rowBegin_(rowBegin), rowEnd_(rowEnd)
 	{}
 
@@ -247,11 +321,12 @@ public:
 	{
 		for (std::size_t i = std::size_t(rowBegin_) * width_;
 		     i < std::size_t(rowEnd_) * width_; ++i)
-			out_.depth[i] = -1.0f;
+			out_[i].depth = -1.0f;
 
 		const int64_t bandLow = int64_t(rowBegin_) << kSubpixelBits;
 		const int64_t bandHigh = int64_t(rowEnd_ - 1) << kSubpixelBits;
 		const int cols = mesh_.cols;
+		const Vertex *vertices = mesh_.vertices;
 		for (int qy = 0; qy + 1 < mesh_.rows; ++qy) {
 			const int32_t *low0 = &mesh_.segLow[std::size_t(qy) * mesh_.segments];
 			const int32_t *low1 = low0 + mesh_.segments;
@@ -266,15 +341,15 @@ public:
 				const int begin = s * kSegmentQuads;
 				const int end = std::min(begin + kSegmentQuads, cols - 1);
 				for (int qx = begin; qx < end; ++qx) {
-					const int i00 = qy * cols + qx;
-					const int i10 = i00 + 1;
-					const int i01 = i00 + cols;
-					const int i11 = i01 + 1;
+					const Vertex *v00 = vertices + std::size_t(qy) * cols + qx;
+					const Vertex *v10 = v00 + 1;
+					const Vertex *v01 = v00 + cols;
+					const Vertex *v11 = v01 + 1;
 					const float sx = float(qx - 1);
 					const float sy = float(qy - 1);
-					triangle(i00, sx, sy, i10, sx + 1.0f, sy, i11, sx + 1.0f,
+					triangle(*v00, sx, sy, *v10, sx + 1.0f, sy, *v11, sx + 1.0f,
 					         sy + 1.0f);
-					triangle(i00, sx, sy, i11, sx + 1.0f, sy + 1.0f, i01, sx,
+					triangle(*v00, sx, sy, *v11, sx + 1.0f, sy + 1.0f, *v01, sx,
 					         sy + 1.0f);
 				}
 			}
@@ -287,24 +362,17 @@ private:
 		return vy < uy || (vy == uy && vx > ux);
 	}
 
-	void triangle(int ia, float sxa, float sya, int ib, float sxb, float syb, int ic, float sxc,
-	              float syc)
+	void triangle(const Vertex &va, float sxa, float sya, const Vertex &vb0, float sxb,
+	              float syb, const Vertex &vc0, float sxc, float syc)
 	{
-		int64_t ax = mesh_.x[ia], ay = mesh_.y[ia];
-		int64_t bx = mesh_.x[ib], by = mesh_.y[ib];
-		int64_t cx = mesh_.x[ic], cy = mesh_.y[ic];
+		const Vertex *vb = &vb0;
+		const Vertex *vc = &vc0;
+		const int64_t ax = va.x, ay = va.y;
+		int64_t bx = vb->x, by = vb->y;
+		int64_t cx = vc->x, cy = vc->y;
 		int64_t area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
 		if (area == 0)
 			return;
-		if (area < 0) {
-			std::swap(ib, ic);
-			std::swap(bx, cx);
-			std::swap(by, cy);
-			std::swap(sxb, sxc);
-			std::swap(syb, syc);
-			area = -area;
-		}
-
 		const int64_t px0 = std::max<int64_t>(0, ceilPixel(std::min({ ax, bx, cx })));
 		const int64_t px1 =
 		        std::min<int64_t>(width_ - 1, floorPixel(std::max({ ax, bx, cx })));
@@ -314,6 +382,14 @@ private:
 		        std::min<int64_t>(rowEnd_ - 1, floorPixel(std::max({ ay, by, cy })));
 		if (px0 > px1 || py0 > py1)
 			return;
+		if (area < 0) {
+			std::swap(vb, vc);
+			std::swap(bx, cx);
+			std::swap(by, cy);
+			std::swap(sxb, sxc);
+			std::swap(syb, syc);
+			area = -area;
+		}
 
 		// Edge u->v: E(p) = ex (p.y - u.y) - ey (p.x - u.x). Stepping one
 		// pixel adds -ey * one in x and ex * one in y. The bias makes
@@ -326,39 +402,38 @@ private:
 		const int64_t bias2 = topLeft(ax, ay, bx, by) ? 0 : -1;
 		const int64_t startX = px0 << kSubpixelBits;
 		const int64_t startY = py0 << kSubpixelBits;
-		int64_t row0 = ex0 * (startY - by) - ey0 * (startX - bx);
-		int64_t row1 = ex1 * (startY - cy) - ey1 * (startX - cx);
-		int64_t row2 = ex2 * (startY - ay) - ey2 * (startX - ax);
+		int64_t row0 = ex0 * (startY - by) - ey0 * (startX - bx) + bias0;
+		int64_t row1 = ex1 * (startY - cy) - ey1 * (startX - cx) + bias1;
+		int64_t row2 = ex2 * (startY - ay) - ey2 * (startX - ax) + bias2;
 		const int64_t stepX0 = -ey0 * kSubpixelOne, stepY0 = ex0 * kSubpixelOne;
 		const int64_t stepX1 = -ey1 * kSubpixelOne, stepY1 = ex1 * kSubpixelOne;
 		const int64_t stepX2 = -ey2 * kSubpixelOne, stepY2 = ex2 * kSubpixelOne;
 
-		const double areaD = double(area);
-		const float za = mesh_.depth[ia], dzb = mesh_.depth[ib] - za,
-		            dzc = mesh_.depth[ic] - za;
-		const float ca = mesh_.conn[ia], dcb = mesh_.conn[ib] - ca,
-		            dcc = mesh_.conn[ic] - ca;
-		const float ua = mesh_.du[ia], dub = mesh_.du[ib] - ua, duc = mesh_.du[ic] - ua;
-		const float va = mesh_.dv[ia], dvb = mesh_.dv[ib] - va, dvc = mesh_.dv[ic] - va;
+		const double invArea = 1.0 / double(area);
+		const float za = va.depth, dzb = vb->depth - za, dzc = vc->depth - za;
+		const float ca = va.conn, dcb = vb->conn - ca, dcc = vc->conn - ca;
+		const float ua = va.du, dub = vb->du - ua, duc = vc->du - ua;
+		const float wa = va.dv, dwb = vb->dv - wa, dwc = vc->dv - wa;
 		const float dsxb = sxb - sxa, dsxc = sxc - sxa;
 		const float dsyb = syb - sya, dsyc = syc - sya;
 
 		for (int64_t py = py0; py <= py1; ++py) {
 			int64_t e0 = row0, e1 = row1, e2 = row2;
-			const std::size_t rowIndex = std::size_t(py) * width_;
+			Fragment *out = out_ + std::size_t(py) * width_;
 			for (int64_t px = px0; px <= px1; ++px) {
-				if (((e0 + bias0) | (e1 + bias1) | (e2 + bias2)) >= 0) {
-					const float lb = float(double(e1) / areaD);
-					const float lc = float(double(e2) / areaD);
+				if ((e0 | e1 | e2) >= 0) {
+					// Undo the bias for the weights: exact integers.
+					const float lb = float(double(e1 - bias1) * invArea);
+					const float lc = float(double(e2 - bias2) * invArea);
 					const float z = za + lb * dzb + lc * dzc;
-					const std::size_t p = rowIndex + std::size_t(px);
-					if (z > out_.depth[p]) {
-						out_.depth[p] = z;
-						out_.sx[p] = sxa + lb * dsxb + lc * dsxc;
-						out_.sy[p] = sya + lb * dsyb + lc * dsyc;
-						out_.conn[p] = ca + lb * dcb + lc * dcc;
-						out_.du[p] = ua + lb * dub + lc * duc;
-						out_.dv[p] = va + lb * dvb + lc * dvc;
+					Fragment &f = out[px];
+					if (z > f.depth) {
+						f.depth = z;
+						f.sx = sxa + lb * dsxb + lc * dsxc;
+						f.sy = sya + lb * dsyb + lc * dsyc;
+						f.conn = ca + lb * dcb + lc * dcc;
+						f.du = ua + lb * dub + lc * duc;
+						f.dv = wa + lb * dwb + lc * dwc;
 					}
 				}
 				e0 += stepX0;
@@ -372,7 +447,7 @@ private:
 	}
 
 	const Mesh &mesh_;
-	Fragments &out_;
+	Fragment *out_;
 	int width_;
 	int rowBegin_;
 	int rowEnd_;
@@ -383,8 +458,8 @@ inline cv::Vec3f sampleBilinear(const cv::Mat &image, float x, float y)
 {
 	x = std::clamp(x, 0.0f, float(image.cols - 1));
 	y = std::clamp(y, 0.0f, float(image.rows - 1));
-	const int x0 = int(std::floor(x));
-	const int y0 = int(std::floor(y));
+	const int x0 = int(x); // x >= 0: truncation is floor
+	const int y0 = int(y);
 	const float fx = x - float(x0);
 	const float fy = y - float(y0);
 	const int x1 = std::min(x0 + 1, image.cols - 1);
@@ -401,20 +476,27 @@ inline cv::Vec3f sampleBilinear(const cv::Mat &image, float x, float y)
 	return out;
 }
 
-core::Result<cv::Mat> render(std::span<const LayerInput> layers, const RenderOptions &options)
+cv::Mat render(std::span<const LayerInput> layers, const RenderOptions &options)
 {
 	const int width = layers.front().image.cols;
 	const int height = layers.front().image.rows;
 	const std::size_t pixels = std::size_t(width) * height;
 
-	// num (3 floats) and den per pixel, accumulated layer by layer.
-	cv::Mat num(height, width, CV_32FC3, cv::Scalar::all(0));
-	cv::Mat den(height, width, CV_32F, cv::Scalar::all(0));
-	cv::Mat marks(height, width, CV_8U, cv::Scalar::all(0));
-	Fragments frags(pixels);
-	Mesh mesh;
+	thread_local Scratch scratch;
+	Accumulator *acc = scratch.accumulators.get(pixels);
+	uint8_t *marks = scratch.marks.get(pixels);
+	Fragment *frags = scratch.fragments.get(pixels);
+	Mesh mesh(width, height, scratch);
 	const float threshold2 = options.featherThreshold * options.featherThreshold;
 	const int bands = (height + kBandRows - 1) / kBandRows;
+
+	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+		for (std::size_t p = std::size_t(range.start) * width;
+		     p < std::size_t(range.end) * width; ++p) {
+			acc[p] = Accumulator { cv::Vec3f(0.0f, 0.0f, 0.0f), 0.0f };
+			marks[p] = 0;
+		}
+	});
 
 	for (const LayerInput &layer : layers) {
 		if (!(layer.weight > 0.0f))
@@ -423,92 +505,81 @@ core::Result<cv::Mat> render(std::span<const LayerInput> layers, const RenderOpt
 		cv::parallel_for_(
 		        cv::Range(0, bands),
 		        [&](const cv::Range &range) {
-			        for (int band = range.start; band < range.end; ++band) {
+			        for (int band = range.start; band < range.end; ++band)
 				        BandRasteriser(mesh, frags, width, band * kBandRows,
 				                       std::min(height, (band + 1) * kBandRows))
 				                .run();
-			        }
 		        },
 		        bands);
 
 		const float w = layer.weight;
 		cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
 			for (int y = range.start; y < range.end; ++y) {
-				auto *n = num.ptr<cv::Vec3f>(y);
-				auto *d = den.ptr<float>(y);
-				uint8_t *m = marks.ptr<uint8_t>(y);
 				const std::size_t row = std::size_t(y) * width;
 				for (int x = 0; x < width; ++x) {
 					const std::size_t p = row + x;
-					if (frags.depth[p] < 0.0f)
+					const Fragment &f = frags[p];
+					if (f.depth < 0.0f)
 						continue;
-					const float wc = w * frags.conn[p];
+					const float wc = w * f.conn;
 					if (wc > 0.0f) {
-						n[x] += wc * sampleBilinear(layer.image,
-						                            frags.sx[p],
-						                            frags.sy[p]);
-						d[x] += wc;
+						acc[p].num += wc * sampleBilinear(layer.image, f.sx,
+						                                  f.sy);
+						acc[p].den += wc;
 					}
-					if (!options.feather || m[x])
+					if (!options.feather || marks[p])
 						continue;
 					const auto differs = [&](std::size_t q) {
-						if (frags.depth[q] < 0.0f)
+						if (frags[q].depth < 0.0f)
 							return false;
-						const float a = frags.du[p] - frags.du[q];
-						const float b = frags.dv[p] - frags.dv[q];
+						const float a = f.du - frags[q].du;
+						const float b = f.dv - frags[q].dv;
 						return a * a + b * b > threshold2;
 					};
 					if ((x > 0 && differs(p - 1)) ||
 					    (x + 1 < width && differs(p + 1)) ||
 					    (y > 0 && differs(p - width)) ||
 					    (y + 1 < height && differs(p + width)))
-						m[x] = 1;
+						marks[p] = 1;
 				}
 			}
 		});
 	}
 
-	// Resolve the blend in place in num.
-	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
-		for (int y = range.start; y < range.end; ++y) {
-			auto *n = num.ptr<cv::Vec3f>(y);
-			const float *d = den.ptr<float>(y);
-			for (int x = 0; x < width; ++x) {
-				if (d[x] > 0.0f) {
-					n[x] *= 1.0f / d[x];
-					continue;
-				}
-				cv::Vec3f fallback(0.0f, 0.0f, 0.0f);
-				for (const LayerInput &layer : layers) {
-					const cv::Vec3b &c = layer.image.at<cv::Vec3b>(y, x);
-					fallback += layer.weight * cv::Vec3f(c[0], c[1], c[2]);
-				}
-				n[x] = fallback;
-			}
+	// The blend at pixel q, or the un-warped fallback where nothing counts.
+	const auto resolved = [&](std::size_t q) {
+		if (acc[q].den > 0.0f)
+			return cv::Vec3f(acc[q].num * (1.0f / acc[q].den));
+		cv::Vec3f fallback(0.0f, 0.0f, 0.0f);
+		for (const LayerInput &layer : layers) {
+			const cv::Vec3b &c =
+			        layer.image.at<cv::Vec3b>(int(q / width), int(q % width));
+			fallback += layer.weight * cv::Vec3f(c[0], c[1], c[2]);
 		}
-	});
-
+		return fallback;
+	};
 	cv::Mat out(height, width, CV_8UC3);
 	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
 		for (int y = range.start; y < range.end; ++y) {
-			const int ym = std::max(y - 1, 0);
-			const int yp = std::min(y + 1, height - 1);
-			const auto *n = num.ptr<cv::Vec3f>(y);
-			const auto *nm = num.ptr<cv::Vec3f>(ym);
-			const auto *np = num.ptr<cv::Vec3f>(yp);
-			const uint8_t *m = marks.ptr<uint8_t>(y);
-			const uint8_t *mm = marks.ptr<uint8_t>(ym);
-			const uint8_t *mp = marks.ptr<uint8_t>(yp);
+			const std::size_t ym = std::size_t(std::max(y - 1, 0)) * width;
+			const std::size_t y0 = std::size_t(y) * width;
+			const std::size_t yp = std::size_t(std::min(y + 1, height - 1)) * width;
 			auto *o = out.ptr<cv::Vec3b>(y);
 			for (int x = 0; x < width; ++x) {
-				const int xm = std::max(x - 1, 0);
-				const int xp = std::min(x + 1, width - 1);
-				cv::Vec3f c = n[x];
-				if (options.feather && (m[xm] | m[x] | m[xp] | mm[xm] | mm[x] |
-				                        mm[xp] | mp[xm] | mp[x] | mp[xp])) {
-					const cv::Vec3f top = nm[xm] + 2.0f * nm[x] + nm[xp];
-					const cv::Vec3f mid = n[xm] + 2.0f * n[x] + n[xp];
-					const cv::Vec3f bottom = np[xm] + 2.0f * np[x] + np[xp];
+				const std::size_t xm = std::size_t(std::max(x - 1, 0));
+				const std::size_t xp = std::size_t(std::min(x + 1, width - 1));
+				cv::Vec3f c = resolved(y0 + x);
+				if (options.feather &&
+				    (marks[ym + xm] | marks[ym + x] | marks[ym + xp] |
+				     marks[y0 + xm] | marks[y0 + x] | marks[y0 + xp] |
+				     marks[yp + xm] | marks[yp + x] | marks[yp + xp])) {
+					const auto &n = resolved;
+					const cv::Vec3f top =
+					        n(ym + xm) + 2.0f * n(ym + x) + n(ym + xp);
+					const cv::Vec3f mid =
+					        n(y0 + xm) + 2.0f * n(y0 + x) + n(y0 + xp);
+					const cv::Vec3f bottom =
+					        n(yp + xm) + 2.0f * n(yp + x) + n(yp + xp);
 					c = (top + 2.0f * mid + bottom) * (1.0f / 16.0f);
 				}
 				o[x] = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]),
@@ -549,7 +620,7 @@ cv::Mat connectedness(const cv::Mat &displacement, int radius)
 	const int width = displacement.cols;
 	const int height = displacement.rows;
 	cv::Mat out(height, width, CV_32F);
-	const float scale = 1.0f / float(2 * radius);
+	const float invTwoR = 1.0f / float(2 * radius);
 	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
 		for (int y = range.start; y < range.end; ++y) {
 			const auto *row = displacement.ptr<cv::Vec2f>(y);
@@ -557,15 +628,10 @@ cv::Mat connectedness(const cv::Mat &displacement, int radius)
 			const auto *down =
 			        displacement.ptr<cv::Vec2f>(std::min(y + radius, height - 1));
 			float *c = out.ptr<float>(y);
-			for (int x = 0; x < width; ++x) {
-				const float du = row[std::min(x + radius, width - 1)][0] -
-				                 row[std::max(x - radius, 0)][0];
-				const float dv = down[x][1] - up[x][1];
-				const float div = du * scale + dv * scale;
-				const float value = 1.0f - div * div;
-				// A non-finite divergence (NaN input) means no reliable mesh.
-				c[x] = std::isfinite(value) ? std::clamp(value, 0.0f, 1.0f) : 0.0f;
-			}
+			for (int x = 0; x < width; ++x)
+				c[x] = connectednessOf(row[std::min(x + radius, width - 1)][0] -
+				                               row[std::max(x - radius, 0)][0],
+				                       down[x][1] - up[x][1], invTwoR);
 		}
 	});
 	return out;
@@ -607,8 +673,8 @@ core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
 				return invalid(name + " weight must be finite and >= 0, got " +
 				               std::to_string(layer.weight));
 			sum += layer.weight;
-			inputs.push_back(
-			        LayerInput { layer.image, layer.displacement, layer.weight, {} });
+			inputs.push_back(LayerInput { layer.image, layer.displacement, 1.0f,
+			                              layer.weight, false });
 		}
 		if (std::abs(sum - 1.0) > 1e-4)
 			return invalid(
@@ -647,37 +713,10 @@ core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const 
 		if (!(alpha >= 0.0f && alpha <= 1.0f))
 			return invalid("interpolatePair: alpha must be in [0, 1], got " +
 			               std::to_string(alpha));
-
-		// Scale each field to the output time; non-finite entries become zero
-		// motion and are flagged so their vertices get zero connectedness.
-		const auto prepare = [](const cv::Mat &flow, float scale, cv::Mat &scaled,
-		                        cv::Mat &bad) {
-			scaled.create(flow.size(), CV_32FC2);
-			bad.create(flow.size(), CV_8U);
-			bool any = false;
-			for (int y = 0; y < flow.rows; ++y) {
-				const auto *f = flow.ptr<cv::Vec2f>(y);
-				auto *s = scaled.ptr<cv::Vec2f>(y);
-				uint8_t *m = bad.ptr<uint8_t>(y);
-				for (int x = 0; x < flow.cols; ++x) {
-					const bool ok =
-					        std::isfinite(f[x][0]) && std::isfinite(f[x][1]);
-					s[x] = ok ? cv::Vec2f(scale * f[x][0], scale * f[x][1])
-					          : cv::Vec2f(0.0f, 0.0f);
-					m[x] = ok ? 0 : 1;
-					any |= !ok;
-				}
-			}
-			if (!any)
-				bad.release();
+		const LayerInput inputs[] = {
+			{ a, flowAToB, alpha, 1.0f - alpha, true },
+			{ b, flowBToA, 1.0f - alpha, alpha, true },
 		};
-		std::vector<LayerInput> inputs(2);
-		inputs[0].image = a;
-		inputs[0].weight = 1.0f - alpha;
-		inputs[1].image = b;
-		inputs[1].weight = alpha;
-		prepare(flowAToB, alpha, inputs[0].displacement, inputs[0].invalid);
-		prepare(flowBToA, 1.0f - alpha, inputs[1].displacement, inputs[1].invalid);
 		return render(inputs, options);
 	} catch (const cv::Exception &e) {
 		return invalid(std::string("interpolatePair: OpenCV error: ") + e.what());
