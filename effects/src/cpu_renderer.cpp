@@ -58,11 +58,11 @@
  * and a shared edge is seen as u->v by one triangle and v->u by the other,
  * every pixel centre inside a watertight region is covered exactly once.
  *
- * Interpolation. Barycentric weights l_a = E_bc(p) / A, l_b = E_ca(p) / A,
- * l_c = E_ab(p) / A (each division done in double, then rounded to float); an
- * attribute is q(p) = q_a + l_b (q_b - q_a) + l_c (q_c - q_a) in float
- * (screen-linear, "noperspective"). This gives the texture coordinate s(p),
- * the depth z(p), the connectedness c(p) and the warped displacement D(p).
+ * Interpolation. Barycentric weights l_b = E_ca(p) / A and l_c = E_ab(p) / A,
+ * computed as float(double(E) * (1.0 / double(A))) (exactly 0 or 1 at the
+ * vertices); an attribute is q(p) = q_a + l_b (q_b - q_a) + l_c (q_c - q_a) in
+ * float (screen-linear, "noperspective"), which is exact at the vertices. This gives the texture
+ * coordinate s(p), the depth z(p), the connectedness c(p) and the warped displacement D(p).
  *
  * Regions are half-open, as with any fill rule: where a region folds over,
  * its right (or bottom) boundary vertex lies on an edge that both the region
@@ -117,6 +117,10 @@
  * its rows. A pixel's result depends only on the ordered triangles covering it,
  * so the output is identical for any thread count. The per-pixel passes
  * (connectedness, accumulation, blend, feathering) have no cross-pixel writes.
+ *
+ * Memory. The working buffers (mesh, per-layer fragments, accumulators, about
+ * 70 bytes per pixel) are kept per calling thread and reused by later calls
+ * of the same size or smaller.
  */
 
 namespace timeslice::effects {

@@ -145,6 +145,90 @@ TEST(CpuRenderer, IntegerTranslationGivesTheHalfwayShift)
 	EXPECT_LT(cv::PSNR(linearBlend(a, b, 0.5)(interior), reference(interior)), 30.0);
 }
 
+/// Bilinear sample in double, clamped to the image (the renderer's rule).
+cv::Vec3d bilinear(const cv::Mat &image, double x, double y)
+{
+	x = std::clamp(x, 0.0, image.cols - 1.0);
+	y = std::clamp(y, 0.0, image.rows - 1.0);
+	const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+	const int x1 = std::min(x0 + 1, image.cols - 1), y1 = std::min(y0 + 1, image.rows - 1);
+	const double fx = x - x0, fy = y - y0;
+	const auto at = [&](int yy, int xx) { return cv::Vec3d(image.at<cv::Vec3b>(yy, xx)); };
+	return (1 - fy) * ((1 - fx) * at(y0, x0) + fx * at(y0, x1)) +
+	       fy * ((1 - fx) * at(y1, x0) + fx * at(y1, x1));
+}
+
+TEST(CpuRenderer, AffineWarpMatchesInverseSampling)
+{
+	// An affine map is affine on every triangle, so the interpolated source
+	// coordinate at p is exactly the inverse map of p (up to the 1/256 pixel
+	// vertex snapping): a watertight mesh gives R(p) = I(M^-1 p) everywhere
+	// inside.
+	const cv::Size size(120, 90);
+	const cv::Mat image = texturedImage(size, 27);
+	const cv::Matx23d forward = cv::getRotationMatrix2D(cv::Point2f(60.5f, 44.0f), 7.0, 1.04);
+	cv::Matx23d inverse;
+	cv::invertAffineTransform(forward, inverse);
+	cv::Mat field(size, CV_32FC2);
+	for (int y = 0; y < size.height; ++y)
+		for (int x = 0; x < size.width; ++x) {
+			const cv::Vec3d p(x, y, 1.0);
+			field.at<cv::Vec2f>(y, x) = cv::Vec2f(float((forward.row(0) * p)(0) - x),
+			                                      float((forward.row(1) * p)(0) - y));
+		}
+	RenderOptions options;
+	options.feather = false;
+	auto out = renderLayers({ { image, field, 1.0f } }, options);
+	ASSERT_TRUE(out.has_value()) << out.error().message;
+	int checked = 0;
+	for (int y = 0; y < size.height; ++y)
+		for (int x = 0; x < size.width; ++x) {
+			const cv::Vec3d p(x, y, 1.0);
+			const double sx = (inverse.row(0) * p)(0), sy = (inverse.row(1) * p)(0);
+			if (sx < 1 || sy < 1 || sx > size.width - 2 || sy > size.height - 2)
+				continue;
+			const cv::Vec3d expected = bilinear(image, sx, sy);
+			const cv::Vec3b got = out->at<cv::Vec3b>(y, x);
+			for (int k = 0; k < 3; ++k)
+				ASSERT_NEAR(got[k], expected[k], 1.0) << x << "," << y;
+			++checked;
+		}
+	EXPECT_GT(checked, size.area() / 2);
+}
+
+TEST(CpuRenderer, DepthTiesKeepTheFirstTriangle)
+{
+	// Two halves collide with equal speed |D| = 3: in triangle order (row by
+	// row, left to right) the left half's triangles come first and keep the
+	// overlap [17, 22).
+	const cv::Size size(40, 12);
+	cv::Mat image(size, CV_8UC3, cv::Scalar(0, 0, 255));
+	image(cv::Rect(20, 0, 20, 12)).setTo(cv::Scalar(255, 0, 0));
+	cv::Mat field = constantField(size, 3, 0);
+	field(cv::Rect(20, 0, 20, 12)).setTo(cv::Scalar(-3, 0));
+	RenderOptions options;
+	options.feather = false;
+	auto out = renderLayers({ { image, field, 1.0f } }, options);
+	ASSERT_TRUE(out.has_value()) << out.error().message;
+	for (int y = 1; y < 11; ++y) {
+		for (int x = 17; x < 22; ++x)
+			EXPECT_EQ(out->at<cv::Vec3b>(y, x), cv::Vec3b(0, 0, 255)) << x << "," << y;
+		EXPECT_EQ(out->at<cv::Vec3b>(y, 22), cv::Vec3b(255, 0, 0));
+	}
+}
+
+TEST(CpuRenderer, TinyImages)
+{
+	for (cv::Size size : { cv::Size(1, 1), cv::Size(5, 1), cv::Size(1, 4), cv::Size(2, 2) }) {
+		const cv::Mat a(size, CV_8UC3, cv::Scalar(10, 100, 200));
+		const cv::Mat b(size, CV_8UC3, cv::Scalar(210, 0, 50));
+		auto out = interpolatePair(a, b, constantField(size, 0, 0),
+		                           constantField(size, 0, 0), 0.25f);
+		ASSERT_TRUE(out.has_value()) << out.error().message;
+		EXPECT_LE(maxAbsDiff(*out, linearBlend(a, b, 0.25)), 1.0) << size;
+	}
+}
+
 TEST(CpuRenderer, FasterPixelsWinAtFoldOversInOneLayer)
 {
 	const cv::Size size(90, 60);
