@@ -38,9 +38,18 @@ struct WarpLayer {
 /// displacement (z-buffer: larger motion magnitude in front), weights it by
 /// connectedness times its blend weight, and blends (eq. 5.4-5.5 generalised
 /// to N images). Output CV_8UC3.
-/// \retval core::ErrorCode::InvalidArgument Sizes differ, NaN displacement,
-///         weights negative or not summing to 1 (within 1e-4).
-/// \context Deterministic, whatever the thread count.
+///
+/// The exact rules (mesh, fill rule, interpolation, sampling, depth ties,
+/// feathering) are specified at the top of cpu_renderer.cpp, the reference a
+/// GPU renderer is tested against. Layers with weight 0 are not drawn. A pixel
+/// that no drawn layer covers with positive connectedness gets the weighted
+/// average of the layers' un-warped pixels.
+/// \retval core::ErrorCode::InvalidArgument No layers, sizes or types differ,
+///         non-finite displacement, weights negative or not summing to 1
+///         (within 1e-4), or invalid options.
+/// \context Deterministic, whatever the thread count. Reentrant; each
+///         calling thread keeps its working buffers (about 70 bytes per pixel)
+///         for reuse.
 core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
                                    const RenderOptions &options = {});
 
@@ -48,11 +57,23 @@ core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
 /// alpha * flowAToB with weight 1 - alpha, B by (1 - alpha) * flowBToA with
 /// weight alpha. NaN field entries are treated as zero motion with zero
 /// connectedness.
+/// \retval core::ErrorCode::InvalidArgument Images not CV_8UC3 of one size,
+///         fields not CV_32FC2 of that size, alpha outside [0, 1], or invalid
+///         options.
+/// \context As renderLayers().
 core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
                                       const cv::Mat &flowBToA, float alpha,
                                       const RenderOptions &options = {});
 
 /// \brief Connectedness c = 1 - div(d)^2 clamped to [0, 1] (eq. 5.3), CV_32F.
+///
+/// div(d) = (u(x+r) - u(x-r)) / 2r + (v(y+r) - v(y-r)) / 2r with indices
+/// clamped to the image; c is 0 where the divergence is not finite. The
+/// renderer floors it at RenderOptions::minConnectedness.
+/// \param[in] displacement CV_32FC2, pixels.
+/// \param[in] radius r >= 1, pixels.
+/// \return The connectedness, or an empty Mat if displacement is not a
+///         non-empty CV_32FC2 or radius < 1.
 cv::Mat connectedness(const cv::Mat &displacement, int radius);
 
 } // namespace timeslice::effects
