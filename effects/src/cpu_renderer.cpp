@@ -35,7 +35,7 @@
  * last column and row on the excluded side of the top-left rule) and extends
  * the image by one replicated pixel where it moves away from a border.
  * Vertex position: P = (x, y) + D(clamp(x), clamp(y)), snapped to a fixed-point
- * grid of 1/256 pixel (round half away from zero, as std::lround) and clamped
+ * grid of 1/256 pixel (round to nearest, ties to even, as cvRound) and clamped
  * to +-2^20 pixels. Vertex attributes: texture coordinate (x, y), depth
  * z = |D| (Euclidean length, float), connectedness c (below) and D itself.
  *
