@@ -36,7 +36,12 @@ struct TransletOptions {
 	double mergeThreshold = 3.0;
 	double mergeThresholdDecay = 0.6;
 	double mergeThresholdMin = 0.5;
+	/// A merge is rejected when the re-estimated transform keeps fewer than
+	/// this fraction of the two translets' inliers taken together.
+	double mergeMinInlierRatio = 0.8;
 
+	/// \brief Checks every field; mergeThresholdMin above mergeThreshold is
+	/// Adjusted down to it, anything unusable is Invalid.
 	Validation validate();
 };
 
