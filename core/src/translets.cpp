@@ -134,21 +134,17 @@ std::vector<Box> segmentBoxes(const Segmentation &segmentation)
 {
 	std::vector<Box> boxes(segmentation.count);
 	const cv::Mat &labels = segmentation.labels;
+	// Labels are piecewise constant along a row: update once per run.
 	for (int y = 0; y < labels.rows; ++y) {
 		const int *row = labels.ptr<int>(y);
-		for (int x = 0; x < labels.cols; ++x) {
+		for (int x = 0; x < labels.cols;) {
 			const int l = row[x];
-			if (l < 0 || l >= segmentation.count)
-				continue;
-			Box &b = boxes[l];
-			if (b.empty()) {
-				b = { x, y, x, y };
-				continue;
-			}
-			b.x0 = std::min(b.x0, x);
-			b.x1 = std::max(b.x1, x);
-			b.y0 = std::min(b.y0, y);
-			b.y1 = std::max(b.y1, y);
+			int end = x + 1;
+			while (end < labels.cols && row[end] == l)
+				++end;
+			if (l >= 0 && l < segmentation.count)
+				boxes[l].add(Box { x, y, end - 1, y });
+			x = end;
 		}
 	}
 	return boxes;
@@ -256,12 +252,12 @@ bool fitModel(Fit fit, const std::vector<cv::Point2f> &a, const std::vector<cv::
 		break;
 	case Fit::Affine:
 		m = cv::estimateAffine2D(a, b, cv::noArray(), cv::RANSAC, options.ransacThreshold,
-		                         size_t(options.ransacIterations), 0.99, 10);
+		                         size_t(options.ransacIterations), 0.99, 0);
 		break;
 	case Fit::Similarity:
 		m = cv::estimateAffinePartial2D(a, b, cv::noArray(), cv::RANSAC,
 		                                options.ransacThreshold,
-		                                size_t(options.ransacIterations), 0.99, 10);
+		                                size_t(options.ransacIterations), 0.99, 0);
 		break;
 	case Fit::Translation:
 		break;
@@ -279,6 +275,61 @@ bool fitModel(Fit fit, const std::vector<cv::Point2f> &a, const std::vector<cv::
 			return false;
 		h *= 1.0 / h(2, 2);
 	}
+	return true;
+}
+
+/// Linear least-squares fit of an affine (or, with \p similarity, a 4-dof
+/// similarity) transform to the given matches. The reprojection error of
+/// these models is linear in their parameters, so this is the exact optimum
+/// that OpenCV's Levenberg-Marquardt refinement would iterate towards, at a
+/// fraction of its cost on large merged translets. False when degenerate.
+bool leastSquares(const std::vector<int> &matches, const std::vector<cv::Point2f> &pointsA,
+                  const std::vector<cv::Point2f> &pointsB, bool similarity, cv::Matx33d &h)
+{
+	const double n = double(matches.size());
+	if (matches.size() < (similarity ? 2u : 3u))
+		return false;
+	// Centre both point sets for conditioning.
+	double ax = 0, ay = 0, bx = 0, by = 0;
+	for (int e : matches) {
+		ax += pointsA[e].x;
+		ay += pointsA[e].y;
+		bx += pointsB[e].x;
+		by += pointsB[e].y;
+	}
+	ax /= n;
+	ay /= n;
+	bx /= n;
+	by /= n;
+	double sxx = 0, sxy = 0, syy = 0, sxu = 0, syu = 0, sxv = 0, syv = 0;
+	for (int e : matches) {
+		const double x = pointsA[e].x - ax, y = pointsA[e].y - ay;
+		const double u = pointsB[e].x - bx, v = pointsB[e].y - by;
+		sxx += x * x;
+		sxy += x * y;
+		syy += y * y;
+		sxu += x * u;
+		syu += y * u;
+		sxv += x * v;
+		syv += y * v;
+	}
+	cv::Matx22d lin;
+	if (similarity) {
+		const double norm = sxx + syy;
+		if (!(norm > 1e-9 * n))
+			return false;
+		const double a = (sxu + syv) / norm, b = (sxv - syu) / norm;
+		lin = cv::Matx22d(a, -b, b, a);
+	} else {
+		const double det = sxx * syy - sxy * sxy;
+		if (!(std::abs(det) > 1e-9 * (sxx + syy) * (sxx + syy)))
+			return false;
+		// Rows of the linear part solve [sxx sxy; sxy syy] r = [sxu syu] (and v).
+		lin = cv::Matx22d((syy * sxu - sxy * syu) / det, (sxx * syu - sxy * sxu) / det,
+		                  (syy * sxv - sxy * syv) / det, (sxx * syv - sxy * sxv) / det);
+	}
+	h = cv::Matx33d(lin(0, 0), lin(0, 1), bx - lin(0, 0) * ax - lin(0, 1) * ay, lin(1, 0),
+	                lin(1, 1), by - lin(1, 0) * ax - lin(1, 1) * ay, 0, 0, 1);
 	return true;
 }
 
@@ -311,10 +362,28 @@ FitResult fitTranslet(const std::vector<int> &edglets, const std::vector<cv::Poi
 			h = fitTranslation(edglets, pointsA, pointsB, options.ransacThreshold);
 		else if (!fitModel(fit, a, b, options, state, h))
 			continue;
-		if (!plausible(h, box))
-			continue;
 		std::vector<int> inliers =
 		        inliersOf(h, edglets, pointsA, pointsB, options.ransacThreshold);
+		// Affine and similarity RANSAC run without OpenCV's refinement; refit
+		// on the consensus set instead, twice so the set can settle.
+		for (int round = 0; round < 2 && (fit == Fit::Affine || fit == Fit::Similarity);
+		     ++round) {
+			cv::Matx33d refined;
+			if (!leastSquares(inliers, pointsA, pointsB, fit == Fit::Similarity,
+			                  refined))
+				break;
+			std::vector<int> again = inliersOf(refined, edglets, pointsA, pointsB,
+			                                   options.ransacThreshold);
+			if (again.size() < inliers.size())
+				break;
+			h = refined;
+			const bool settled = again == inliers;
+			inliers = std::move(again);
+			if (settled)
+				break;
+		}
+		if (!plausible(h, box))
+			continue;
 		if (inliers.size() < minInliers)
 			continue;
 		result.bFromA = h;
@@ -365,19 +434,27 @@ Result<TransletOptions> checkedOptions(const TransletOptions &options)
 	return checked;
 }
 
-/// Mean |H1 p - H2 p| over the inlier A-points of both translets.
+/// Points per translet that the dissimilarity samples: bounds the cost of
+/// comparing a large merged translet with each of its many neighbours.
+constexpr size_t kDissimilaritySamples = 64;
+
+/// Mean |H1 p - H2 p| over the inlier A-points of both translets (an even
+/// subsample of at most kDissimilaritySamples of each translet's inliers).
 double dissimilarity(const Translet &t1, const Translet &t2,
                      const std::vector<cv::Point2f> &pointsA)
 {
 	double sum = 0.0;
 	size_t n = 0;
-	for (const Translet *t : { &t1, &t2 })
-		for (int e : t->inliers) {
-			const cv::Point2d p = pointsA[e];
+	for (const Translet *t : { &t1, &t2 }) {
+		const size_t count = t->inliers.size();
+		const size_t samples = std::min(count, kDissimilaritySamples);
+		for (size_t k = 0; k < samples; ++k) {
+			const cv::Point2d p = pointsA[t->inliers[k * count / samples]];
 			const cv::Point2d d = apply(t1.bFromA, p) - apply(t2.bFromA, p);
 			sum += std::sqrt(d.x * d.x + d.y * d.y);
 			++n;
 		}
+	}
 	if (n == 0)
 		return 0.0;
 	const double mean = sum / double(n);
