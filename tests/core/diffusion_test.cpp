@@ -137,6 +137,12 @@ TEST(Diffusion, UnknownMiddleOfARampIsFilledLinearly)
 	// 1.5 px off in the middle.
 	const double error = maxAbsDiff(*out, truth);
 	EXPECT_LT(error, 0.3);
+	// Without the pyramid the same iterations leave the hole far from linear.
+	DiffusionOptions single;
+	single.levels = 1;
+	auto flatFill = diffuseField(flow, flat, cv::Mat(), known, single);
+	ASSERT_TRUE(flatFill) << flatFill.error().message;
+	EXPECT_GT(maxAbsDiff(*flatFill, truth), 2.0 * error);
 }
 
 TEST(Diffusion, NothingKnownGivesZeros)
