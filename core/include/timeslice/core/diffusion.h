@@ -27,7 +27,10 @@ struct DiffusionOptions {
 /// of the same size). Pixels with fixed != 0 keep their value (boundary
 /// values: inlier edglet motions); pixels with known == 0 have no initial
 /// value and are filled from their neighbours. Empty masks mean none fixed /
-/// all known.
+/// all known. A fixed pixel counts as known; a non-finite (NaN) vector is
+/// unknown and not held. With nothing known the result is all zero.
+/// \return The diffused field, CV_32FC2, finite everywhere.
+/// \retval ErrorCode::InvalidArgument Wrong types or sizes, or invalid options.
 /// \context Deterministic, whatever the thread count.
 Result<cv::Mat> diffuseField(const cv::Mat &flow, const cv::Mat &image, const cv::Mat &fixed,
                              const cv::Mat &known, const DiffusionOptions &options);

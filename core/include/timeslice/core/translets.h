@@ -63,6 +63,16 @@ struct TransletSet {
 
 /// \brief One translet per segment, transforms estimated with RANSAC from the
 /// matched edglets (pointsA[i] -> pointsB[i]; matched[i] false = occluded).
+///
+/// Too few matches for options.model fall back to simpler models in turn
+/// (perspective -> affine -> similarity -> translation by the median
+/// displacement); a model is tried only with more matches than its minimal
+/// sample. Transforms that are non-finite, reflect, or scale by less than 0.2
+/// or more than 5 on the segment's bounding box are rejected; a translet with fewer
+/// than minInliers inliers under every model is invalid.
+/// \retval ErrorCode::InvalidArgument Sizes disagree, an index is out of
+/// range, or the options are invalid.
+/// \context Deterministic for a given seed, whatever the thread count.
 Result<TransletSet> estimateTranslets(const Segmentation &segmentation,
                                       const std::vector<cv::Point2f> &pointsA,
                                       const std::vector<cv::Point2f> &pointsB,
@@ -72,6 +82,14 @@ Result<TransletSet> estimateTranslets(const Segmentation &segmentation,
 /// \brief Greedy merging of similarly transformed neighbouring translets
 /// (ch. 4.7) until no neighbouring pair is closer than \p threshold; merged
 /// translets are re-estimated with RANSAC. Returns the number of merges.
+///
+/// The dissimilarity of two neighbours is the mean |H1 p - H2 p| over their
+/// inlier A-points (at most 64 of each, evenly sampled). A merge is refused
+/// when the re-estimated transform keeps fewer than mergeMinInlierRatio of
+/// both translets' inliers. Invalid translets are never merged: they keep no
+/// transform, so their motion is left to the diffusion. On return the
+/// translets are compacted (survivors in their previous order) and
+/// transletOfSegment points into the new list.
 Result<int> mergeTranslets(TransletSet &translets, const Segmentation &segmentation,
                            const std::vector<cv::Point2f> &pointsA,
                            const std::vector<cv::Point2f> &pointsB, double threshold,
