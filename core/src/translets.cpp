@@ -236,14 +236,18 @@ cv::Matx33d fitTranslation(const std::vector<int> &edglets, const std::vector<cv
 	return h;
 }
 
-/// RANSAC fit of one model; an empty optional-like result (false) when OpenCV
+/// RANSAC fit of one model into \p h, with this thread's cv::theRNG() set to
+/// \p state for the call (and restored after); false when OpenCV
 /// finds no model.
 bool fitModel(Fit fit, const std::vector<cv::Point2f> &a, const std::vector<cv::Point2f> &b,
               const TransletOptions &options, uint64_t state, cv::Matx33d &h)
 {
-	cv::RNG &rng = cv::theRNG();
-	const uint64_t saved = rng.state;
-	rng.state = state;
+	struct RngGuard {
+		cv::RNG &rng;
+		uint64_t saved;
+		~RngGuard() { rng.state = saved; }
+	} guard { cv::theRNG(), cv::theRNG().state };
+	guard.rng.state = state;
 	cv::Mat m;
 	switch (fit) {
 	case Fit::Perspective:
@@ -262,7 +266,6 @@ bool fitModel(Fit fit, const std::vector<cv::Point2f> &a, const std::vector<cv::
 	case Fit::Translation:
 		break;
 	}
-	rng.state = saved;
 	if (m.empty())
 		return false;
 	m.convertTo(m, CV_64F);
