@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The Timeslice authors
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -39,6 +40,11 @@ struct EdgletOptions {
 	double minStrength = 0.05;
 	/// Seed of the palette's k-means initialisation.
 	unsigned seed = 1;
+	/// Candidate floor: the Compass operator runs only where the Lab gradient
+	/// magnitude (Sobel, normalised to Lab units per pixel) is at least this;
+	/// elsewhere the strength is 0. Must be >= 0; 0 evaluates every pixel whose
+	/// disc sees more than one palette colour.
+	double candidateGradient = 1.0;
 
 	Validation validate();
 };
@@ -55,6 +61,21 @@ struct EdgletSet {
 	CompassResponse response; ///< The dense response they were taken from.
 	float threshold = 0.0f; ///< The tau that was applied.
 };
+
+/// \brief Earth mover's distance between two histograms of equal mass.
+///
+/// The ground distance must be a metric (zero diagonal, symmetric, triangle
+/// inequality), as the Compass operator's d(i,j) = 1 - exp(-|ci - cj| / gamma)
+/// is: the mass min(a_i, b_i) then stays in place at zero cost and only the
+/// residual is transported, solved exactly by successive shortest paths.
+/// \param[in] a,b Non-negative bin masses, same length n, equal totals.
+/// \param[in] groundDistance n x n CV_32F cost matrix.
+/// \return Minimal transport cost divided by the mass (as cv::EMD reports it);
+/// 0 when both histograms are empty.
+/// \retval ErrorCode::InvalidArgument Sizes disagree, a mass is negative, or
+/// the totals differ by more than 1e-4 relative.
+Result<double> earthMoversDistance(std::span<const float> a, std::span<const float> b,
+                                   const cv::Mat &groundDistance);
 
 /// \brief Runs the Compass operator on a colour image.
 /// \param[in] bgr CV_8UC3 image.

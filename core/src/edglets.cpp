@@ -1,0 +1,837 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/core/edglets.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+namespace timeslice::core {
+
+namespace {
+
+constexpr int kMaxPalette = 64;
+constexpr int kMaxWedges = 32;
+// Rows per parallel stripe: fixed, so the work split does not depend on the
+// thread count (each pixel is written by exactly one stripe anyway).
+constexpr int kStripeRows = 8;
+// Subsamples per pixel side when integrating the disc's Gaussian over wedges.
+// Even, so that no subsample lies on the axes or at the centre.
+constexpr int kSubsamples = 8;
+// Pixels used to fit the palette (stride grid).
+constexpr int kPaletteSamples = 6000;
+constexpr int kKMeansIterations = 20;
+// Residual masses below this (half-disc mass is 1) count as zero.
+constexpr double kMassEpsilon = 1e-7;
+
+/// One (wedge, weight) share of a disc pixel.
+struct WedgeShare {
+	int wedge;
+	float weight;
+};
+
+/// A disc pixel: its offset in the padded label image and its wedge shares.
+struct DiscPixel {
+	int offset;
+	int firstShare;
+	int shareCount;
+};
+
+/// Gaussian disc split into 2K wedges, weights normalised so that every
+/// half-disc (K consecutive wedges) has mass 1.
+struct Disc {
+	int radius = 0;
+	int wedges = 0;
+	std::vector<DiscPixel> pixels;
+	std::vector<WedgeShare> shares;
+};
+
+int wedgeOf(double x, double y, int orientations)
+{
+	// Wedge j spans angles [pi/2 + j pi/K, pi/2 + (j+1) pi/K), so the half
+	// made of wedges k..k+K-1 lies behind the normal theta_k = k pi/K.
+	const double t =
+	        (std::atan2(y, x) - std::numbers::pi / 2.0) / (std::numbers::pi / orientations);
+	const int wedges = 2 * orientations;
+	int j = static_cast<int>(std::floor(t)) % wedges;
+	if (j < 0)
+		j += wedges;
+	return j;
+}
+
+Disc buildDisc(double sigma, int orientations, int paddedStride)
+{
+	Disc disc;
+	disc.radius = static_cast<int>(std::ceil(3.0 * sigma));
+	disc.wedges = 2 * orientations;
+	const int r = disc.radius;
+	const int side = 2 * r + 1;
+	const double r2max = static_cast<double>(r) * r;
+	std::vector<double> acc(static_cast<size_t>(side) * side * disc.wedges, 0.0);
+	auto cell = [&](int dx, int dy, int wedge) -> double & {
+		return acc[(static_cast<size_t>(dy + r) * side + (dx + r)) * disc.wedges + wedge];
+	};
+	// Integrate over the upper half (sy > 0) and give each subsample's point
+	// mirror (-sx, -sy) the opposite wedge: the disc is then exactly point
+	// symmetric, so both halves of every orientation carry the same mass.
+	for (int dy = -r; dy <= r; ++dy)
+		for (int dx = -r; dx <= r; ++dx)
+			for (int sj = 0; sj < kSubsamples; ++sj)
+				for (int si = 0; si < kSubsamples; ++si) {
+					const double sx = dx + (si + 0.5) / kSubsamples - 0.5;
+					const double sy = dy + (sj + 0.5) / kSubsamples - 0.5;
+					const double d2 = sx * sx + sy * sy;
+					if (sy <= 0.0 || d2 > r2max)
+						continue;
+					const double w = std::exp(-d2 / (2.0 * sigma * sigma));
+					const int j = wedgeOf(sx, sy, orientations);
+					cell(dx, dy, j) += w;
+					cell(-dx, -dy, (j + orientations) % disc.wedges) += w;
+				}
+	double total = 0.0;
+	for (double v : acc)
+		total += v;
+	const double halfMass = total / 2.0;
+	for (int dy = -r; dy <= r; ++dy)
+		for (int dx = -r; dx <= r; ++dx) {
+			DiscPixel pixel { dy * paddedStride + dx,
+				          static_cast<int>(disc.shares.size()), 0 };
+			for (int j = 0; j < disc.wedges; ++j) {
+				const double w = cell(dx, dy, j);
+				if (w > 0.0) {
+					disc.shares.push_back(
+					        { j, static_cast<float>(w / halfMass) });
+					++pixel.shareCount;
+				}
+			}
+			if (pixel.shareCount > 0)
+				disc.pixels.push_back(pixel);
+		}
+	return disc;
+}
+
+/// Exact EMD of a residual r = a - b (sum 0) under a metric ground distance:
+/// positive bins supply, negative bins demand, and the transportation problem
+/// between them is solved exactly. At most two supplies or two demands have
+/// closed forms; otherwise the matrix-minimum greedy flow is improved by
+/// cancelling negative cycles of the residual graph until none is left, which
+/// is the optimality condition of min-cost flow.
+class ResidualEmd
+{
+public:
+	/// Splits the residual into supply and demand bins and their cost matrix.
+	/// \return true when the exact EMD is closed-form (at most two supplies
+	/// or two demands), false when it needs the transportation solver.
+	bool split(const double *r, const int *bins, int count, const float *dist, int n)
+	{
+		supplyBins_.clear();
+		demandBins_.clear();
+		supply_.clear();
+		demand_.clear();
+		for (int q = 0; q < count; ++q) {
+			if (r[q] > kMassEpsilon) {
+				supplyBins_.push_back(bins[q]);
+				supply_.push_back(r[q]);
+			} else if (r[q] < -kMassEpsilon) {
+				demandBins_.push_back(bins[q]);
+				demand_.push_back(-r[q]);
+			}
+		}
+		const size_t s = supply_.size(), d = demand_.size();
+		cost_.resize(s * d);
+		for (size_t i = 0; i < s; ++i)
+			for (size_t j = 0; j < d; ++j)
+				cost_[i * d + j] = dist[supplyBins_[i] * n + demandBins_[j]];
+		greedyDone_ = false;
+		return s <= 2 || d <= 2;
+	}
+
+	/// Exact EMD of the last split.
+	double exact()
+	{
+		const size_t s = supply_.size(), d = demand_.size();
+		if (s == 0 || d == 0)
+			return 0.0;
+		double work = 0.0;
+		if (s == 1) {
+			for (size_t j = 0; j < d; ++j)
+				work += demand_[j] * cost_[j];
+			return work;
+		}
+		if (d == 1) {
+			for (size_t i = 0; i < s; ++i)
+				work += supply_[i] * cost_[i];
+			return work;
+		}
+		if (s == 2)
+			return twoSources(supply_[0], demand_, cost_.data(), cost_.data() + d, 1);
+		if (d == 2)
+			return twoSources(demand_[0], supply_, cost_.data(), cost_.data() + 1, 2);
+		if (!greedyDone_)
+			greedy();
+		cancelNegativeCycles();
+		for (size_t k = 0; k < s * d; ++k)
+			work += flow_[k] * cost_[k];
+		return work;
+	}
+
+	/// Bounds on the EMD of the last split: every supply must at least reach
+	/// its nearest demand (and vice versa) below; the cost of the greedy flow,
+	/// which is feasible, above.
+	std::pair<double, double> bounds()
+	{
+		const size_t s = supply_.size(), d = demand_.size();
+		double rowBound = 0.0, colBound = 0.0;
+		for (size_t i = 0; i < s; ++i)
+			rowBound += supply_[i] * *std::min_element(cost_.begin() + i * d,
+			                                           cost_.begin() + (i + 1) * d);
+		for (size_t j = 0; j < d; ++j) {
+			double c = cost_[j];
+			for (size_t i = 1; i < s; ++i)
+				c = std::min(c, cost_[i * d + j]);
+			colBound += demand_[j] * c;
+		}
+		if (!greedyDone_)
+			greedy();
+		double upper = 0.0;
+		for (size_t k = 0; k < s * d; ++k)
+			upper += flow_[k] * cost_[k];
+		return { std::max(rowBound, colBound), upper };
+	}
+
+	/// Exact EMD of a residual (split then solved).
+	double operator()(const double *r, const int *bins, int count, const float *dist, int n)
+	{
+		split(r, bins, count, dist, n);
+		return exact();
+	}
+
+private:
+	/// Matrix-minimum rule: visit the cells by increasing cost (ties by
+	/// index) and saturate each as far as its row and column allow.
+	void greedy()
+	{
+		const size_t s = supply_.size(), d = demand_.size();
+		flow_.assign(s * d, 0.0);
+		left_.assign(supply_.begin(), supply_.end());
+		right_.assign(demand_.begin(), demand_.end());
+		order_.resize(s * d);
+		for (size_t k = 0; k < s * d; ++k)
+			order_[k] = static_cast<int>(k);
+		std::sort(order_.begin(), order_.end(), [&](int p, int q) {
+			return cost_[p] < cost_[q] || (cost_[p] == cost_[q] && p < q);
+		});
+		for (int k : order_) {
+			const size_t i = k / d, j = k % d;
+			const double x = std::min(left_[i], right_[j]);
+			if (x <= kMassEpsilon)
+				continue;
+			flow_[k] = x;
+			left_[i] -= x;
+			right_[j] -= x;
+		}
+		greedyDone_ = true;
+	}
+
+	/// Bellman-Ford from a virtual root on the residual graph (supply i ->
+	/// demand j at c_ij, always open; j -> i at -c_ij where flow > 0). A
+	/// relaxation in round V means a negative cycle: push flow around it and
+	/// repeat.
+	void cancelNegativeCycles()
+	{
+		const int s = static_cast<int>(supply_.size()),
+		          d = static_cast<int>(demand_.size());
+		const int nodes = s + d; // supplies 0..s-1, demands s..s+d-1
+		dist_.resize(nodes);
+		pred_.resize(nodes);
+		constexpr double kImprove = 1e-12;
+		const double kFlowFloor = kMassEpsilon * 1e-3;
+		// Each cancellation strictly lowers the cost; the cap only guards
+		// against floating-point livelock.
+		for (int pass = 0; pass < 8 * nodes * nodes; ++pass) {
+			std::fill(dist_.begin(), dist_.end(), 0.0);
+			std::fill(pred_.begin(), pred_.end(), -1);
+			int last = -1;
+			for (int round = 0; round < nodes; ++round) {
+				last = -1;
+				for (int i = 0; i < s; ++i)
+					for (int j = 0; j < d; ++j) {
+						const double c = cost_[i * d + j];
+						if (dist_[i] + c < dist_[s + j] - kImprove) {
+							dist_[s + j] = dist_[i] + c;
+							pred_[s + j] = i;
+							last = s + j;
+						}
+						if (flow_[i * d + j] > kFlowFloor &&
+						    dist_[s + j] - c < dist_[i] - kImprove) {
+							dist_[i] = dist_[s + j] - c;
+							pred_[i] = s + j;
+							last = i;
+						}
+					}
+				if (last < 0)
+					return;
+			}
+			// `last` was relaxed in round V: walking V predecessors back
+			// lands on the cycle.
+			int v = last;
+			for (int k = 0; k < nodes && v >= 0; ++k)
+				v = pred_[v];
+			if (v < 0)
+				return;
+			// Collect the cycle and its bottleneck (reverse edges only;
+			// forward edges are uncapacitated).
+			double bottleneck = std::numeric_limits<double>::infinity();
+			int u = v;
+			do {
+				const int p = pred_[u];
+				if (u < s) // p (demand) -> u (supply): reverse edge
+					bottleneck = std::min(bottleneck, flow_[u * d + (p - s)]);
+				u = p;
+			} while (u != v);
+			if (!(bottleneck > 0.0) ||
+			    bottleneck == std::numeric_limits<double>::infinity())
+				return;
+			u = v;
+			do {
+				const int p = pred_[u];
+				if (u < s)
+					flow_[u * d + (p - s)] -= bottleneck;
+				else
+					flow_[p * d + (u - s)] += bottleneck;
+				u = p;
+			} while (u != v);
+		}
+	}
+
+	/// Exact transport from two sources (first of mass `first`, the other
+	/// supplying the rest) to `sinks`: with x_j sent from the first source the
+	/// cost is sum b_j c2_j + sum x_j (c1_j - c2_j), a fractional knapsack
+	/// solved by filling the sinks in increasing c1_j - c2_j.
+	double twoSources(double first, std::span<const double> sinks, const double *c1,
+	                  const double *c2, size_t costStride)
+	{
+		const size_t m = sinks.size();
+		order_.resize(m);
+		for (size_t j = 0; j < m; ++j)
+			order_[j] = static_cast<int>(j);
+		auto delta = [&](int j) { return c1[j * costStride] - c2[j * costStride]; };
+		std::sort(order_.begin(), order_.end(), [&](int p, int q) {
+			return delta(p) < delta(q) || (delta(p) == delta(q) && p < q);
+		});
+		double work = 0.0;
+		for (size_t j = 0; j < m; ++j)
+			work += sinks[j] * c2[j * costStride];
+		double left = first;
+		for (int j : order_) {
+			if (left <= 0.0)
+				break;
+			const double x = std::min(left, sinks[j]);
+			work += x * delta(j);
+			left -= x;
+		}
+		return work;
+	}
+
+	bool greedyDone_ = false;
+	std::vector<int> order_, pred_;
+	std::vector<int> supplyBins_, demandBins_;
+	std::vector<double> supply_, demand_, cost_, left_, right_, flow_, dist_;
+};
+
+/// Deterministic k-means++ seeding plus Lloyd iterations on a stride grid of
+/// pixels; fewer centres when the image has fewer distinct colours.
+std::vector<cv::Vec3f> buildPalette(const cv::Mat &lab, int k, unsigned seed)
+{
+	const int total = lab.rows * lab.cols;
+	const int stride =
+	        std::max(1, static_cast<int>(std::sqrt(total / double(kPaletteSamples))));
+	std::vector<cv::Vec3d> samples;
+	for (int y = stride / 2; y < lab.rows; y += stride) {
+		const cv::Vec3f *row = lab.ptr<cv::Vec3f>(y);
+		for (int x = stride / 2; x < lab.cols; x += stride)
+			samples.emplace_back(row[x]);
+	}
+	const size_t n = samples.size();
+	auto dist2 = [](const cv::Vec3d &a, const cv::Vec3d &b) {
+		const cv::Vec3d d = a - b;
+		return d.dot(d);
+	};
+	cv::RNG rng(seed);
+	std::vector<cv::Vec3d> centres;
+	centres.push_back(samples[static_cast<size_t>(rng.uniform(0, static_cast<int>(n)))]);
+	std::vector<double> nearest(n);
+	for (size_t i = 0; i < n; ++i)
+		nearest[i] = dist2(samples[i], centres[0]);
+	while (static_cast<int>(centres.size()) < k) {
+		double sum = 0.0;
+		for (double v : nearest)
+			sum += v;
+		if (sum <= 0.0)
+			break;
+		const double pick = rng.uniform(0.0, sum);
+		double cumulative = 0.0;
+		size_t chosen = n - 1;
+		for (size_t i = 0; i < n; ++i) {
+			cumulative += nearest[i];
+			if (cumulative > pick && nearest[i] > 0.0) {
+				chosen = i;
+				break;
+			}
+		}
+		if (nearest[chosen] <= 0.0)
+			break;
+		centres.push_back(samples[chosen]);
+		for (size_t i = 0; i < n; ++i)
+			nearest[i] = std::min(nearest[i], dist2(samples[i], centres.back()));
+	}
+	const size_t m = centres.size();
+	std::vector<int> assignment(n, -1);
+	for (int iter = 0; iter < kKMeansIterations; ++iter) {
+		bool changed = false;
+		std::vector<cv::Vec3d> sums(m, cv::Vec3d::all(0.0));
+		std::vector<int> counts(m, 0);
+		for (size_t i = 0; i < n; ++i) {
+			int best = 0;
+			double bestD = dist2(samples[i], centres[0]);
+			for (size_t c = 1; c < m; ++c) {
+				const double dc = dist2(samples[i], centres[c]);
+				if (dc < bestD) {
+					bestD = dc;
+					best = static_cast<int>(c);
+				}
+			}
+			changed |= assignment[i] != best;
+			assignment[i] = best;
+			sums[best] += samples[i];
+			++counts[best];
+		}
+		for (size_t c = 0; c < m; ++c)
+			if (counts[c] > 0)
+				centres[c] = sums[c] * (1.0 / counts[c]);
+		if (!changed)
+			break;
+	}
+	std::vector<cv::Vec3f> palette(m);
+	for (size_t c = 0; c < m; ++c)
+		palette[c] = cv::Vec3f(centres[c]);
+	return palette;
+}
+
+/// Palette index of every pixel (nearest centre, ties to the lower index).
+cv::Mat assignLabels(const cv::Mat &lab, const std::vector<cv::Vec3f> &palette)
+{
+	cv::Mat labels(lab.size(), CV_8U);
+	const int m = static_cast<int>(palette.size());
+	const int stripes = (lab.rows + kStripeRows - 1) / kStripeRows;
+	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
+		for (int y = range.start * kStripeRows;
+		     y < std::min(lab.rows, range.end * kStripeRows); ++y) {
+			const cv::Vec3f *src = lab.ptr<cv::Vec3f>(y);
+			uint8_t *dst = labels.ptr<uint8_t>(y);
+			for (int x = 0; x < lab.cols; ++x) {
+				const cv::Vec3f p = src[x];
+				int best = 0;
+				float bestD = std::numeric_limits<float>::max();
+				for (int c = 0; c < m; ++c) {
+					const float d0 = p[0] - palette[c][0],
+					            d1 = p[1] - palette[c][1],
+					            d2 = p[2] - palette[c][2];
+					const float dc = d0 * d0 + d1 * d1 + d2 * d2;
+					if (dc < bestD) {
+						bestD = dc;
+						best = c;
+					}
+				}
+				dst[x] = static_cast<uint8_t>(best);
+			}
+		}
+	});
+	return labels;
+}
+
+/// Candidate pixels: Lab gradient at least the floor and a disc that sees more
+/// than one palette colour (otherwise the strength is exactly 0).
+cv::Mat candidateMask(const cv::Mat &lab, const cv::Mat &labels, int radius, double floor)
+{
+	const cv::Mat window =
+	        cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * radius + 1, 2 * radius + 1));
+	cv::Mat lo, hi;
+	cv::erode(labels, lo, window, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+	cv::dilate(labels, hi, window, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+	cv::Mat mask(lab.size(), CV_8U);
+	const float floor2 = static_cast<float>(floor * floor);
+	const int rows = lab.rows, cols = lab.cols;
+	const int stripes = (rows + kStripeRows - 1) / kStripeRows;
+	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
+		for (int y = range.start * kStripeRows; y < std::min(rows, range.end * kStripeRows);
+		     ++y) {
+			// 3x3 Sobel, replicated border, scaled by 1/8 to Lab units per pixel.
+			const float *up = lab.ptr<float>(std::max(y - 1, 0));
+			const float *mid = lab.ptr<float>(y);
+			const float *down = lab.ptr<float>(std::min(y + 1, rows - 1));
+			const uint8_t *l = lo.ptr<uint8_t>(y), *h = hi.ptr<uint8_t>(y);
+			uint8_t *m = mask.ptr<uint8_t>(y);
+			for (int x = 0; x < cols; ++x) {
+				if (l[x] == h[x]) {
+					m[x] = 0;
+					continue;
+				}
+				const int xl = 3 * std::max(x - 1, 0), xc = 3 * x,
+				          xr = 3 * std::min(x + 1, cols - 1);
+				float g2 = 0.0f;
+				for (int c = 0; c < 3; ++c) {
+					const float gx = (up[xr + c] - up[xl + c]) +
+					                 2.0f * (mid[xr + c] - mid[xl + c]) +
+					                 (down[xr + c] - down[xl + c]);
+					const float gy = (down[xl + c] - up[xl + c]) +
+					                 2.0f * (down[xc + c] - up[xc + c]) +
+					                 (down[xr + c] - up[xr + c]);
+					g2 += (gx * gx + gy * gy) * (1.0f / 64.0f);
+				}
+				m[x] = g2 >= floor2 ? 1 : 0;
+			}
+		}
+	});
+	return mask;
+}
+
+/// Per-thread working memory of the Compass kernel.
+struct CompassScratch {
+	float rows[kMaxPalette * kMaxWedges];
+	int present[kMaxPalette];
+	int slot[kMaxPalette];
+	double residual[kMaxWedges / 2][kMaxPalette];
+	ResidualEmd emd;
+};
+
+/// Compass at one pixel of the padded label image: max EMD over orientations
+/// and the (parabola-refined) normal angle.
+std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const float *dist,
+                                  int paletteSize, CompassScratch &scratch)
+{
+	const int wedges = disc.wedges;
+	const int orientations = wedges / 2;
+	std::fill(scratch.slot, scratch.slot + paletteSize, -1);
+	int count = 0;
+	for (const DiscPixel &pixel : disc.pixels) {
+		const int label = centre[pixel.offset];
+		if (scratch.slot[label] < 0) {
+			scratch.slot[label] = count;
+			scratch.present[count] = label;
+			std::fill_n(scratch.rows + count * wedges, wedges, 0.0f);
+			++count;
+		}
+		float *row = scratch.rows + scratch.slot[label] * wedges;
+		const WedgeShare *share = disc.shares.data() + pixel.firstShare;
+		for (int e = 0; e < pixel.shareCount; ++e)
+			row[share[e].wedge] += share[e].weight;
+	}
+	if (count < 2)
+		return { 0.0f, 0.0f };
+	// Half A of orientation k is wedges k..k+K-1, half B the rest; residual
+	// A - B = 2A - total, slid one wedge per orientation.
+	for (int q = 0; q < count; ++q) {
+		const float *row = scratch.rows + q * wedges;
+		double half = 0.0, total = 0.0;
+		for (int j = 0; j < orientations; ++j)
+			half += row[j];
+		total = half;
+		for (int j = orientations; j < wedges; ++j)
+			total += row[j];
+		for (int k = 0; k < orientations; ++k) {
+			scratch.residual[k][q] = 2.0 * half - total;
+			half += row[k + orientations] - row[k];
+		}
+	}
+	// Exact EMD per orientation; where it needs the transportation solver,
+	// first bounds, and the exact value only where the bounds say it could be
+	// the maximum or is a neighbour of it (for the angle refinement). The
+	// result equals solving every orientation exactly.
+	double strengths[kMaxWedges / 2] = {};
+	double upper[kMaxWedges / 2] = {};
+	bool known[kMaxWedges / 2] = {};
+	double floorMax = 0.0;
+	const int *bins = scratch.present;
+	ResidualEmd &emd = scratch.emd;
+	for (int k = 0; k < orientations; ++k) {
+		if (count == 2) {
+			strengths[k] = std::abs(scratch.residual[k][0]) *
+			               dist[scratch.present[0] * paletteSize + scratch.present[1]];
+			known[k] = true;
+		} else if (emd.split(scratch.residual[k], bins, count, dist, paletteSize)) {
+			strengths[k] = emd.exact();
+			known[k] = true;
+		} else {
+			std::tie(strengths[k], upper[k]) = emd.bounds();
+		}
+		floorMax = std::max(floorMax, strengths[k]);
+		if (known[k])
+			upper[k] = strengths[k];
+	}
+	auto solve = [&](int k) {
+		if (known[k])
+			return;
+		emd.split(scratch.residual[k], bins, count, dist, paletteSize);
+		strengths[k] = emd.exact();
+		known[k] = true;
+		upper[k] = strengths[k];
+		floorMax = std::max(floorMax, strengths[k]);
+	};
+	for (;;) {
+		int next = -1;
+		for (int k = 0; k < orientations; ++k)
+			if (!known[k] && upper[k] >= floorMax &&
+			    (next < 0 || upper[k] > upper[next]))
+				next = k;
+		if (next < 0)
+			break;
+		solve(next);
+	}
+	int best = -1;
+	for (int k = 0; k < orientations; ++k)
+		if (known[k] && (best < 0 || strengths[k] > strengths[best]))
+			best = k;
+	solve((best + orientations - 1) % orientations);
+	solve((best + 1) % orientations);
+	const double s0 = strengths[best];
+	const double sm = strengths[(best + orientations - 1) % orientations];
+	const double sp = strengths[(best + 1) % orientations];
+	double offset = 0.0;
+	const double curvature = sm - 2.0 * s0 + sp;
+	if (curvature < 0.0)
+		offset = std::clamp(0.5 * (sm - sp) / curvature, -0.5, 0.5);
+	double angle = (best + offset) * std::numbers::pi / orientations;
+	if (angle < 0.0)
+		angle += std::numbers::pi;
+	float orientation = static_cast<float>(angle);
+	if (orientation >= std::numbers::pi_v<float>)
+		orientation -= std::numbers::pi_v<float>;
+	return { static_cast<float>(std::clamp(s0, 0.0, 1.0)), std::max(orientation, 0.0f) };
+}
+
+Result<void> checkInput(const cv::Mat &bgr, EdgletOptions options)
+{
+	if (bgr.empty())
+		return makeError(ErrorCode::InvalidArgument, "edglets: input image is empty");
+	if (bgr.type() != CV_8UC3)
+		return makeError(ErrorCode::InvalidArgument,
+		                 "edglets: input image must be CV_8UC3 (BGR), got type " +
+		                         std::to_string(bgr.type()));
+	const Validation v = options.validate();
+	if (!v.ok())
+		return makeError(ErrorCode::InvalidArgument, "edglets: " + v.message);
+	return {};
+}
+
+CompassResponse runCompass(const cv::Mat &bgr, const EdgletOptions &options)
+{
+	cv::Mat bgrF, lab;
+	bgr.convertTo(bgrF, CV_32F, 1.0 / 255.0);
+	cv::cvtColor(bgrF, lab, cv::COLOR_BGR2Lab);
+
+	const std::vector<cv::Vec3f> palette = buildPalette(lab, options.paletteSize, options.seed);
+	const int m = static_cast<int>(palette.size());
+	std::vector<float> dist(static_cast<size_t>(m) * m);
+	for (int i = 0; i < m; ++i)
+		for (int j = 0; j < m; ++j)
+			dist[i * m + j] = static_cast<float>(
+			        1.0 -
+			        std::exp(-cv::norm(cv::Vec3d(palette[i]) - cv::Vec3d(palette[j])) /
+			                 options.groundDistanceScale));
+	const cv::Mat labels = assignLabels(lab, palette);
+
+	const int radius = static_cast<int>(std::ceil(3.0 * options.sigma));
+	cv::Mat padded;
+	cv::copyMakeBorder(labels, padded, radius, radius, radius, radius, cv::BORDER_REPLICATE);
+	const Disc disc =
+	        buildDisc(options.sigma, options.orientations, static_cast<int>(padded.step[0]));
+	const cv::Mat mask = candidateMask(lab, labels, radius, options.candidateGradient);
+
+	CompassResponse response;
+	response.strength = cv::Mat::zeros(bgr.size(), CV_32F);
+	response.orientation = cv::Mat::zeros(bgr.size(), CV_32F);
+	const int stripes = (bgr.rows + kStripeRows - 1) / kStripeRows;
+	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
+		auto scratch = std::make_unique<CompassScratch>();
+		for (int y = range.start * kStripeRows;
+		     y < std::min(bgr.rows, range.end * kStripeRows); ++y) {
+			const uint8_t *maskRow = mask.ptr<uint8_t>(y);
+			const uint8_t *labelRow = padded.ptr<uint8_t>(y + radius) + radius;
+			float *strength = response.strength.ptr<float>(y);
+			float *orientation = response.orientation.ptr<float>(y);
+			for (int x = 0; x < bgr.cols; ++x) {
+				if (!maskRow[x])
+					continue;
+				const auto [s, theta] =
+				        compassAt(labelRow + x, disc, dist.data(), m, *scratch);
+				strength[x] = s;
+				orientation[x] = theta;
+			}
+		}
+	});
+	return response;
+}
+
+} // namespace
+
+Validation EdgletOptions::validate()
+{
+	std::string message;
+	auto fail = [&](const std::string &text) {
+		if (!message.empty())
+			message += "; ";
+		message += text;
+	};
+	if (!(sigma > 0.5 && sigma <= 5.0))
+		fail("sigma must be in (0.5, 5], got " + std::to_string(sigma));
+	if (orientations < 2 || orientations > kMaxWedges / 2)
+		fail("orientations must be in [2, 16], got " + std::to_string(orientations));
+	if (paletteSize < 2 || paletteSize > kMaxPalette)
+		fail("paletteSize must be in [2, 64], got " + std::to_string(paletteSize));
+	if (!(groundDistanceScale > 0.0 && std::isfinite(groundDistanceScale)))
+		fail("groundDistanceScale must be > 0, got " + std::to_string(groundDistanceScale));
+	if (!(minEdglets > 0 && minEdglets <= targetEdglets && targetEdglets <= maxEdglets))
+		fail("minEdglets, targetEdglets, maxEdglets must satisfy 0 < minEdglets <= "
+		     "targetEdglets <= maxEdglets, got " +
+		     std::to_string(minEdglets) + ", " + std::to_string(targetEdglets) + ", " +
+		     std::to_string(maxEdglets));
+	if (!(minStrength >= 0.0 && minStrength < 1.0))
+		fail("minStrength must be in [0, 1), got " + std::to_string(minStrength));
+	if (!(candidateGradient >= 0.0 && std::isfinite(candidateGradient)))
+		fail("candidateGradient must be >= 0, got " + std::to_string(candidateGradient));
+	if (message.empty())
+		return {};
+	return { Validity::Invalid, message };
+}
+
+Result<double> earthMoversDistance(std::span<const float> a, std::span<const float> b,
+                                   const cv::Mat &groundDistance)
+{
+	const int n = static_cast<int>(a.size());
+	if (b.size() != a.size() || groundDistance.type() != CV_32F || groundDistance.rows != n ||
+	    groundDistance.cols != n)
+		return makeError(ErrorCode::InvalidArgument,
+		                 "earthMoversDistance: histograms must have the same length n and "
+		                 "groundDistance must be an n x n CV_32F matrix");
+	double massA = 0.0, massB = 0.0;
+	for (int i = 0; i < n; ++i) {
+		if (!(a[i] >= 0.0f) || !(b[i] >= 0.0f))
+			return makeError(ErrorCode::InvalidArgument,
+			                 "earthMoversDistance: bin masses must be non-negative");
+		massA += a[i];
+		massB += b[i];
+	}
+	if (std::abs(massA - massB) > 1e-4 * std::max(massA, massB))
+		return makeError(ErrorCode::InvalidArgument,
+		                 "earthMoversDistance: histograms must have equal mass, got " +
+		                         std::to_string(massA) + " and " + std::to_string(massB));
+	if (massA <= 0.0)
+		return 0.0;
+	const cv::Mat dist =
+	        groundDistance.isContinuous() ? groundDistance : groundDistance.clone();
+	std::vector<double> residual(n);
+	std::vector<int> bins(n);
+	for (int i = 0; i < n; ++i) {
+		// Normalised to mass 1 so that kMassEpsilon has its usual meaning.
+		residual[i] = a[i] / massA - b[i] / massB;
+		bins[i] = i;
+	}
+	ResidualEmd emd;
+	return emd(residual.data(), bins.data(), n, dist.ptr<float>(), n);
+}
+
+Result<CompassResponse> compassOperator(const cv::Mat &bgr, const EdgletOptions &options)
+{
+	if (auto ok = checkInput(bgr, options); !ok)
+		return std::unexpected(ok.error());
+	try {
+		return runCompass(bgr, options);
+	} catch (const cv::Exception &e) {
+		return makeError(ErrorCode::InvalidArgument,
+		                 std::string("compassOperator: OpenCV error: ") + e.what());
+	}
+}
+
+Result<EdgletSet> detectEdglets(const cv::Mat &bgr, const EdgletOptions &options)
+{
+	if (auto ok = checkInput(bgr, options); !ok)
+		return std::unexpected(ok.error());
+	try {
+		EdgletSet set;
+		set.response = runCompass(bgr, options);
+		const cv::Mat &strength = set.response.strength;
+		const cv::Mat &orientation = set.response.orientation;
+		const int rows = strength.rows, cols = strength.cols;
+		const float floor = static_cast<float>(options.minStrength);
+		auto at = [&](int x, int y) {
+			return (x < 0 || y < 0 || x >= cols || y >= rows)
+			               ? 0.0f
+			               : strength.at<float>(y, x);
+		};
+		// Non-maximum suppression along the normal quantised to the 8
+		// neighbours. On equal strengths a pixel beats a neighbour that
+		// precedes it in row-major order, so a plateau keeps exactly one
+		// pixel whatever the sign of its normal.
+		std::vector<std::pair<float, int>> survivors;
+		for (int y = 0; y < rows; ++y) {
+			const float *s = strength.ptr<float>(y);
+			const float *o = orientation.ptr<float>(y);
+			for (int x = 0; x < cols; ++x) {
+				if (s[x] <= 0.0f || s[x] < floor)
+					continue;
+				const int sector = static_cast<int>(std::lround(
+				                           o[x] / (std::numbers::pi / 4.0))) %
+				                   4;
+				static constexpr int kDx[4] = { 1, 1, 0, -1 };
+				static constexpr int kDy[4] = { 0, 1, 1, 1 };
+				const int dx = kDx[sector], dy = kDy[sector];
+				// (x+dx, y+dy) follows (x, y) in row-major order, (x-dx, y-dy)
+				// precedes it.
+				const float after = at(x + dx, y + dy), before = at(x - dx, y - dy);
+				if (s[x] > after && s[x] >= before)
+					survivors.emplace_back(s[x], y * cols + x);
+			}
+		}
+		const size_t target = static_cast<size_t>(options.targetEdglets);
+		set.threshold = floor;
+		if (survivors.size() > target) {
+			// Strongest first; equal strengths by pixel index, so the cut is
+			// deterministic.
+			std::nth_element(survivors.begin(), survivors.begin() + (target - 1),
+			                 survivors.end(), [](const auto &p, const auto &q) {
+				                 return p.first > q.first ||
+				                        (p.first == q.first && p.second < q.second);
+			                 });
+			survivors.resize(target);
+			float tau = survivors.front().first;
+			for (const auto &p : survivors)
+				tau = std::min(tau, p.first);
+			set.threshold = tau;
+		}
+		std::sort(survivors.begin(), survivors.end(),
+		          [](const auto &p, const auto &q) { return p.second < q.second; });
+		set.edglets.reserve(survivors.size());
+		for (const auto &[s, index] : survivors) {
+			const int y = index / cols, x = index % cols;
+			set.edglets.push_back(
+			        { cv::Point2f(static_cast<float>(x), static_cast<float>(y)), s,
+			          orientation.at<float>(y, x) });
+		}
+		return set;
+	} catch (const cv::Exception &e) {
+		return makeError(ErrorCode::InvalidArgument,
+		                 std::string("detectEdglets: OpenCV error: ") + e.what());
+	}
+}
+
+} // namespace timeslice::core
