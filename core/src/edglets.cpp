@@ -3,6 +3,7 @@
 #include "timeslice/core/edglets.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -53,6 +54,7 @@ struct Disc {
 	int wedges = 0;
 	std::vector<DiscPixel> pixels;
 	std::vector<WedgeShare> shares;
+	std::vector<float> wedgeMass; ///< Summed weight of each wedge.
 };
 
 int wedgeOf(double x, double y, int orientations)
@@ -116,6 +118,14 @@ Disc buildDisc(double sigma, int orientations, int paddedStride)
 			if (pixel.shareCount > 0)
 				disc.pixels.push_back(pixel);
 		}
+	disc.wedgeMass.assign(disc.wedges, 0.0f);
+	for (int j = 0; j < disc.wedges; ++j) {
+		double mass = 0.0;
+		for (int dy = -r; dy <= r; ++dy)
+			for (int dx = -r; dx <= r; ++dx)
+				mass += cell(dx, dy, j);
+		disc.wedgeMass[j] = static_cast<float>(mass / halfMass);
+	}
 	return disc;
 }
 
@@ -133,79 +143,94 @@ public:
 	/// or two demands), false when it needs the transportation solver.
 	bool split(const double *r, const int *bins, int count, const float *dist, int n)
 	{
-		supplyBins_.clear();
-		demandBins_.clear();
-		supply_.clear();
-		demand_.clear();
+		s_ = d_ = 0;
 		for (int q = 0; q < count; ++q) {
 			if (r[q] > kMassEpsilon) {
-				supplyBins_.push_back(bins[q]);
-				supply_.push_back(r[q]);
+				supplyBins_[s_] = bins[q];
+				supply_[s_++] = r[q];
 			} else if (r[q] < -kMassEpsilon) {
-				demandBins_.push_back(bins[q]);
-				demand_.push_back(-r[q]);
+				demandBins_[d_] = bins[q];
+				demand_[d_++] = -r[q];
 			}
 		}
-		const size_t s = supply_.size(), d = demand_.size();
-		cost_.resize(s * d);
-		for (size_t i = 0; i < s; ++i)
-			for (size_t j = 0; j < d; ++j)
-				cost_[i * d + j] = dist[supplyBins_[i] * n + demandBins_[j]];
+		for (int i = 0; i < s_; ++i) {
+			const float *row = dist + supplyBins_[i] * n;
+			for (int j = 0; j < d_; ++j)
+				cost_[i * d_ + j] = row[demandBins_[j]];
+		}
 		greedyDone_ = false;
-		return s <= 2 || d <= 2;
+		return s_ <= 2 || d_ <= 2;
 	}
 
 	/// Exact EMD of the last split.
 	double exact()
 	{
-		const size_t s = supply_.size(), d = demand_.size();
+		const int s = s_, d = d_;
 		if (s == 0 || d == 0)
 			return 0.0;
 		double work = 0.0;
 		if (s == 1) {
-			for (size_t j = 0; j < d; ++j)
+			for (int j = 0; j < d; ++j)
 				work += demand_[j] * cost_[j];
 			return work;
 		}
 		if (d == 1) {
-			for (size_t i = 0; i < s; ++i)
+			for (int i = 0; i < s; ++i)
 				work += supply_[i] * cost_[i];
 			return work;
 		}
 		if (s == 2)
-			return twoSources(supply_[0], demand_, cost_.data(), cost_.data() + d, 1);
+			return twoSources(supply_[0], demand_.data(), d, cost_.data(),
+			                  cost_.data() + d, 1);
 		if (d == 2)
-			return twoSources(demand_[0], supply_, cost_.data(), cost_.data() + 1, 2);
+			return twoSources(demand_[0], supply_.data(), s, cost_.data(),
+			                  cost_.data() + 1, 2);
 		if (!greedyDone_)
 			greedy();
 		cancelNegativeCycles();
-		for (size_t k = 0; k < s * d; ++k)
+		for (int k = 0; k < s * d; ++k)
 			work += flow_[k] * cost_[k];
 		return work;
 	}
 
-	/// Bounds on the EMD of the last split: every supply must at least reach
-	/// its nearest demand (and vice versa) below; the cost of the greedy flow,
-	/// which is feasible, above.
-	std::pair<double, double> bounds()
+	/// Cheap bounds on the EMD of the last split. Below: every supply must at
+	/// least reach its nearest demand (and every demand its nearest supply).
+	/// Above: no unit of mass travels further than its farthest partner.
+	std::pair<double, double> cheapBounds()
 	{
-		const size_t s = supply_.size(), d = demand_.size();
-		double rowBound = 0.0, colBound = 0.0;
-		for (size_t i = 0; i < s; ++i)
-			rowBound += supply_[i] * *std::min_element(cost_.begin() + i * d,
-			                                           cost_.begin() + (i + 1) * d);
-		for (size_t j = 0; j < d; ++j) {
-			double c = cost_[j];
-			for (size_t i = 1; i < s; ++i)
-				c = std::min(c, cost_[i * d + j]);
-			colBound += demand_[j] * c;
+		const int s = s_, d = d_;
+		double rowLower = 0.0, colLower = 0.0, rowUpper = 0.0, colUpper = 0.0;
+		for (int j = 0; j < d; ++j)
+			colMin_[j] = colMax_[j] = cost_[j];
+		for (int i = 0; i < s; ++i) {
+			double lo = cost_[i * d], hi = lo;
+			for (int j = 0; j < d; ++j) {
+				const double c = cost_[i * d + j];
+				lo = std::min(lo, c);
+				hi = std::max(hi, c);
+				colMin_[j] = std::min(colMin_[j], c);
+				colMax_[j] = std::max(colMax_[j], c);
+			}
+			rowLower += supply_[i] * lo;
+			rowUpper += supply_[i] * hi;
 		}
+		for (int j = 0; j < d; ++j) {
+			colLower += demand_[j] * colMin_[j];
+			colUpper += demand_[j] * colMax_[j];
+		}
+		return { std::max(rowLower, colLower), std::min(rowUpper, colUpper) };
+	}
+
+	/// Upper bound on the EMD of the last split: the cost of the greedy
+	/// (matrix-minimum) flow, which is feasible and the solver's start.
+	double greedyUpper()
+	{
 		if (!greedyDone_)
 			greedy();
 		double upper = 0.0;
-		for (size_t k = 0; k < s * d; ++k)
+		for (int k = 0; k < s_ * d_; ++k)
 			upper += flow_[k] * cost_[k];
-		return { std::max(rowBound, colBound), upper };
+		return upper;
 	}
 
 	/// Exact EMD of a residual (split then solved).
@@ -216,28 +241,52 @@ public:
 	}
 
 private:
+	/// Sorts `count` indices by increasing key, ties by index.
+	template <typename Key> void sortIndices(int *index, int count, Key key)
+	{
+		for (int k = 0; k < count; ++k)
+			index[k] = k;
+		auto less = [&](int p, int q) {
+			return key(p) < key(q) || (key(p) == key(q) && p < q);
+		};
+		if (count > 24) {
+			std::sort(index, index + count, less);
+			return;
+		}
+		for (int k = 1; k < count; ++k) {
+			const int v = index[k];
+			int m = k;
+			for (; m > 0 && less(v, index[m - 1]); --m)
+				index[m] = index[m - 1];
+			index[m] = v;
+		}
+	}
+
 	/// Matrix-minimum rule: visit the cells by increasing cost (ties by
 	/// index) and saturate each as far as its row and column allow.
 	void greedy()
 	{
-		const size_t s = supply_.size(), d = demand_.size();
-		flow_.assign(s * d, 0.0);
-		left_.assign(supply_.begin(), supply_.end());
-		right_.assign(demand_.begin(), demand_.end());
-		order_.resize(s * d);
-		for (size_t k = 0; k < s * d; ++k)
-			order_[k] = static_cast<int>(k);
-		std::sort(order_.begin(), order_.end(), [&](int p, int q) {
-			return cost_[p] < cost_[q] || (cost_[p] == cost_[q] && p < q);
-		});
-		for (int k : order_) {
-			const size_t i = k / d, j = k % d;
+		const int s = s_, d = d_;
+		std::copy_n(supply_.begin(), s, left_.begin());
+		std::copy_n(demand_.begin(), d, right_.begin());
+		std::fill_n(flow_.begin(), s * d, 0.0);
+		sortIndices(order_.data(), s * d, [&](int k) { return cost_[k]; });
+		double supplied = 0.0, demanded = 0.0;
+		for (int i = 0; i < s; ++i)
+			supplied += supply_[i];
+		for (int j = 0; j < d; ++j)
+			demanded += demand_[j];
+		double remaining = std::min(supplied, demanded);
+		for (int t = 0; t < s * d && remaining > kMassEpsilon; ++t) {
+			const int k = order_[t];
+			const int i = k / d, j = k % d;
 			const double x = std::min(left_[i], right_[j]);
 			if (x <= kMassEpsilon)
 				continue;
 			flow_[k] = x;
 			left_[i] -= x;
 			right_[j] -= x;
+			remaining -= x;
 		}
 		greedyDone_ = true;
 	}
@@ -248,18 +297,15 @@ private:
 	/// repeat.
 	void cancelNegativeCycles()
 	{
-		const int s = static_cast<int>(supply_.size()),
-		          d = static_cast<int>(demand_.size());
+		const int s = s_, d = d_;
 		const int nodes = s + d; // supplies 0..s-1, demands s..s+d-1
-		dist_.resize(nodes);
-		pred_.resize(nodes);
 		constexpr double kImprove = 1e-12;
-		const double kFlowFloor = kMassEpsilon * 1e-3;
+		constexpr double kFlowFloor = kMassEpsilon * 1e-3;
 		// Each cancellation strictly lowers the cost; the cap only guards
 		// against floating-point livelock.
 		for (int pass = 0; pass < 8 * nodes * nodes; ++pass) {
-			std::fill(dist_.begin(), dist_.end(), 0.0);
-			std::fill(pred_.begin(), pred_.end(), -1);
+			std::fill_n(dist_.begin(), nodes, 0.0);
+			std::fill_n(pred_.begin(), nodes, -1);
 			int last = -1;
 			for (int round = 0; round < nodes; ++round) {
 				last = -1;
@@ -288,8 +334,8 @@ private:
 				v = pred_[v];
 			if (v < 0)
 				return;
-			// Collect the cycle and its bottleneck (reverse edges only;
-			// forward edges are uncapacitated).
+			// Bottleneck over the reverse edges only; forward edges are
+			// uncapacitated.
 			double bottleneck = std::numeric_limits<double>::infinity();
 			int u = v;
 			do {
@@ -314,27 +360,20 @@ private:
 	}
 
 	/// Exact transport from two sources (first of mass `first`, the other
-	/// supplying the rest) to `sinks`: with x_j sent from the first source the
-	/// cost is sum b_j c2_j + sum x_j (c1_j - c2_j), a fractional knapsack
-	/// solved by filling the sinks in increasing c1_j - c2_j.
-	double twoSources(double first, std::span<const double> sinks, const double *c1,
-	                  const double *c2, size_t costStride)
+	/// supplying the rest) to `m` sinks: with x_j sent from the first source
+	/// the cost is sum b_j c2_j + sum x_j (c1_j - c2_j), a fractional
+	/// knapsack solved by filling the sinks in increasing c1_j - c2_j.
+	double twoSources(double first, const double *sinks, int m, const double *c1,
+	                  const double *c2, int costStride)
 	{
-		const size_t m = sinks.size();
-		order_.resize(m);
-		for (size_t j = 0; j < m; ++j)
-			order_[j] = static_cast<int>(j);
 		auto delta = [&](int j) { return c1[j * costStride] - c2[j * costStride]; };
-		std::sort(order_.begin(), order_.end(), [&](int p, int q) {
-			return delta(p) < delta(q) || (delta(p) == delta(q) && p < q);
-		});
+		sortIndices(order_.data(), m, delta);
 		double work = 0.0;
-		for (size_t j = 0; j < m; ++j)
+		for (int j = 0; j < m; ++j)
 			work += sinks[j] * c2[j * costStride];
 		double left = first;
-		for (int j : order_) {
-			if (left <= 0.0)
-				break;
+		for (int t = 0; t < m && left > 0.0; ++t) {
+			const int j = order_[t];
 			const double x = std::min(left, sinks[j]);
 			work += x * delta(j);
 			left -= x;
@@ -342,10 +381,14 @@ private:
 		return work;
 	}
 
+	static constexpr int kCells = (kMaxPalette / 2) * (kMaxPalette / 2);
+	int s_ = 0, d_ = 0;
 	bool greedyDone_ = false;
-	std::vector<int> order_, pred_;
-	std::vector<int> supplyBins_, demandBins_;
-	std::vector<double> supply_, demand_, cost_, left_, right_, flow_, dist_;
+	std::array<int, kMaxPalette> supplyBins_ {}, demandBins_ {}, pred_ {};
+	std::array<double, kMaxPalette> supply_ {}, demand_ {}, left_ {}, right_ {}, dist_ {},
+	        colMin_ {}, colMax_ {};
+	std::array<double, kCells> cost_ {}, flow_ {};
+	std::array<int, kCells> order_ {};
 };
 
 /// Deterministic k-means++ seeding plus Lloyd iterations on a stride grid of
@@ -517,14 +560,23 @@ struct CompassScratch {
 /// Compass at one pixel of the padded label image: max EMD over orientations
 /// and the (parabola-refined) normal angle.
 std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const float *dist,
-                                  int paletteSize, CompassScratch &scratch)
+                                  int paletteSize, bool prune, CompassScratch &scratch)
 {
 	const int wedges = disc.wedges;
 	const int orientations = wedges / 2;
 	std::fill(scratch.slot, scratch.slot + paletteSize, -1);
-	int count = 0;
+	// The centre's label is the reference and is not accumulated: its wedge
+	// masses are the disc's minus the other labels', which halves the work
+	// next to an edge.
+	const int reference = centre[0];
+	scratch.slot[reference] = 0;
+	scratch.present[0] = reference;
+	std::fill_n(scratch.rows, wedges, 0.0f);
+	int count = 1;
 	for (const DiscPixel &pixel : disc.pixels) {
 		const int label = centre[pixel.offset];
+		if (label == reference)
+			continue;
 		if (scratch.slot[label] < 0) {
 			scratch.slot[label] = count;
 			scratch.present[count] = label;
@@ -535,6 +587,12 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 		const WedgeShare *share = disc.shares.data() + pixel.firstShare;
 		for (int e = 0; e < pixel.shareCount; ++e)
 			row[share[e].wedge] += share[e].weight;
+	}
+	for (int j = 0; j < wedges; ++j) {
+		float others = 0.0f;
+		for (int q = 1; q < count; ++q)
+			others += scratch.rows[q * wedges + j];
+		scratch.rows[j] = std::max(disc.wedgeMass[j] - others, 0.0f);
 	}
 	if (count < 2)
 		return { 0.0f, 0.0f };
@@ -553,56 +611,74 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 			half += row[k + orientations] - row[k];
 		}
 	}
-	// Exact EMD per orientation; where it needs the transportation solver,
-	// first bounds, and the exact value only where the bounds say it could be
-	// the maximum or is a neighbour of it (for the angle refinement). The
+	// Exact EMD per orientation where it is closed-form. Elsewhere bounds
+	// first (cheap, then the greedy flow's cost), and the exact value only
+	// where the upper bound still reaches the best value known, or for the
+	// best orientation's neighbours (the angle refinement needs them). The
 	// result equals solving every orientation exactly.
-	double strengths[kMaxWedges / 2] = {};
+	enum class Level { Cheap, Greedy, Exact };
+	double strengths[kMaxWedges / 2] = {}; // exact value, or a lower bound
 	double upper[kMaxWedges / 2] = {};
-	bool known[kMaxWedges / 2] = {};
+	Level level[kMaxWedges / 2] = {};
 	double floorMax = 0.0;
+	int splitOf = -1; // orientation whose residual the solver holds
 	const int *bins = scratch.present;
 	ResidualEmd &emd = scratch.emd;
+	auto load = [&](int k) {
+		if (splitOf != k)
+			emd.split(scratch.residual[k], bins, count, dist, paletteSize);
+		splitOf = k;
+	};
 	for (int k = 0; k < orientations; ++k) {
 		if (count == 2) {
 			strengths[k] = std::abs(scratch.residual[k][0]) *
 			               dist[scratch.present[0] * paletteSize + scratch.present[1]];
-			known[k] = true;
-		} else if (emd.split(scratch.residual[k], bins, count, dist, paletteSize)) {
-			strengths[k] = emd.exact();
-			known[k] = true;
+			level[k] = Level::Exact;
 		} else {
-			std::tie(strengths[k], upper[k]) = emd.bounds();
+			const bool closed =
+			        emd.split(scratch.residual[k], bins, count, dist, paletteSize);
+			splitOf = k;
+			if (closed) {
+				strengths[k] = emd.exact();
+				level[k] = Level::Exact;
+			} else {
+				std::tie(strengths[k], upper[k]) = emd.cheapBounds();
+				level[k] = Level::Cheap;
+			}
 		}
-		floorMax = std::max(floorMax, strengths[k]);
-		if (known[k])
+		if (level[k] == Level::Exact)
 			upper[k] = strengths[k];
-	}
-	auto solve = [&](int k) {
-		if (known[k])
-			return;
-		emd.split(scratch.residual[k], bins, count, dist, paletteSize);
-		strengths[k] = emd.exact();
-		known[k] = true;
-		upper[k] = strengths[k];
 		floorMax = std::max(floorMax, strengths[k]);
+	}
+	auto refine = [&](int k) {
+		load(k);
+		if (level[k] == Level::Cheap) {
+			upper[k] = std::min(upper[k], emd.greedyUpper());
+			level[k] = Level::Greedy;
+		} else {
+			strengths[k] = emd.exact();
+			upper[k] = strengths[k];
+			level[k] = Level::Exact;
+			floorMax = std::max(floorMax, strengths[k]);
+		}
 	};
 	for (;;) {
 		int next = -1;
 		for (int k = 0; k < orientations; ++k)
-			if (!known[k] && upper[k] >= floorMax &&
+			if (level[k] != Level::Exact && (!prune || upper[k] >= floorMax) &&
 			    (next < 0 || upper[k] > upper[next]))
 				next = k;
 		if (next < 0)
 			break;
-		solve(next);
+		refine(next);
 	}
 	int best = -1;
 	for (int k = 0; k < orientations; ++k)
-		if (known[k] && (best < 0 || strengths[k] > strengths[best]))
+		if (level[k] == Level::Exact && (best < 0 || strengths[k] > strengths[best]))
 			best = k;
-	solve((best + orientations - 1) % orientations);
-	solve((best + 1) % orientations);
+	for (int k : { (best + orientations - 1) % orientations, (best + 1) % orientations })
+		while (level[k] != Level::Exact)
+			refine(k);
 	const double s0 = strengths[best];
 	const double sm = strengths[(best + orientations - 1) % orientations];
 	const double sp = strengths[(best + 1) % orientations];
@@ -635,9 +711,25 @@ Result<void> checkInput(const cv::Mat &bgr, EdgletOptions options)
 
 CompassResponse runCompass(const cv::Mat &bgr, const EdgletOptions &options)
 {
-	cv::Mat bgrF, lab;
-	bgr.convertTo(bgrF, CV_32F, 1.0 / 255.0);
-	cv::cvtColor(bgrF, lab, cv::COLOR_BGR2Lab);
+	// Float CIE Lab (L in [0, 100]), converted stripe by stripe so that no
+	// full-size float BGR copy is needed. OpenCV builds its Lab tables lazily
+	// and without a lock; building them once here, on the calling thread,
+	// keeps the stripes from racing to build (and leak) them.
+	[[maybe_unused]] static const bool labTablesReady = [] {
+		cv::Mat pixel(1, 1, CV_32FC3, cv::Scalar::all(0.5)), out;
+		cv::cvtColor(pixel, out, cv::COLOR_BGR2Lab);
+		return true;
+	}();
+	cv::Mat lab(bgr.size(), CV_32FC3);
+	const int stripes = (bgr.rows + kStripeRows - 1) / kStripeRows;
+	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
+		const cv::Range rows(range.start * kStripeRows,
+		                     std::min(bgr.rows, range.end * kStripeRows));
+		cv::Mat scaled;
+		bgr.rowRange(rows).convertTo(scaled, CV_32F, 1.0 / 255.0);
+		cv::Mat out = lab.rowRange(rows);
+		cv::cvtColor(scaled, out, cv::COLOR_BGR2Lab);
+	});
 
 	const std::vector<cv::Vec3f> palette = buildPalette(lab, options.paletteSize, options.seed);
 	const int m = static_cast<int>(palette.size());
@@ -660,7 +752,6 @@ CompassResponse runCompass(const cv::Mat &bgr, const EdgletOptions &options)
 	CompassResponse response;
 	response.strength = cv::Mat::zeros(bgr.size(), CV_32F);
 	response.orientation = cv::Mat::zeros(bgr.size(), CV_32F);
-	const int stripes = (bgr.rows + kStripeRows - 1) / kStripeRows;
 	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
 		auto scratch = std::make_unique<CompassScratch>();
 		for (int y = range.start * kStripeRows;
@@ -673,7 +764,8 @@ CompassResponse runCompass(const cv::Mat &bgr, const EdgletOptions &options)
 				if (!maskRow[x])
 					continue;
 				const auto [s, theta] =
-				        compassAt(labelRow + x, disc, dist.data(), m, *scratch);
+				        compassAt(labelRow + x, disc, dist.data(), m,
+				                  options.pruneOrientations, *scratch);
 				strength[x] = s;
 				orientation[x] = theta;
 			}

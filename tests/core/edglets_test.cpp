@@ -208,6 +208,22 @@ TEST(Edglets, IndependentOfThreadCount)
 	EXPECT_EQ(one->threshold, two->threshold);
 }
 
+TEST(Edglets, OrientationPruningDoesNotChangeTheResponse)
+{
+	// Many palette colours per disc, so the transportation solver and the
+	// bounds are exercised; the exhaustive run solves every orientation.
+	const cv::Mat image = test::texturedImage(cv::Size(160, 120), 9);
+	EdgletOptions options;
+	options.paletteSize = 24;
+	const auto pruned = compassOperator(image, options);
+	options.pruneOrientations = false;
+	const auto exhaustive = compassOperator(image, options);
+	ASSERT_TRUE(pruned.has_value() && exhaustive.has_value());
+	EXPECT_EQ(cv::norm(pruned->strength, exhaustive->strength, cv::NORM_INF), 0.0);
+	EXPECT_EQ(cv::norm(pruned->orientation, exhaustive->orientation, cv::NORM_INF), 0.0);
+	EXPECT_GT(cv::countNonZero(exhaustive->strength), 1000);
+}
+
 TEST(Edglets, ExactEmdMatchesOpenCv)
 {
 	cv::RNG rng(12345);

@@ -45,6 +45,10 @@ struct EdgletOptions {
 	/// elsewhere the strength is 0. Must be >= 0; 0 evaluates every pixel whose
 	/// disc sees more than one palette colour.
 	double candidateGradient = 1.0;
+	/// Skip the exact EMD of orientations whose upper bound cannot reach the
+	/// best value found. The response is the same either way (false solves
+	/// every orientation, as a reference); true is faster.
+	bool pruneOrientations = true;
 
 	Validation validate();
 };
