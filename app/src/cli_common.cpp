@@ -20,6 +20,9 @@ void addSolveOptions(CLI::App &cmd, SolveArgs &args)
 	               "YAML file of user corrections: corresponding regions of A and B that "
 	               "restrict the edglet matches")
 	        ->check(CLI::ExistingFile);
+	cmd.add_option("--opt", args.set,
+	               "Override one solver option, name=value (repeatable), e.g. --opt "
+	               "matching.occlusionCost=0.4; --opt help lists every option and its default");
 	cmd.add_option("--threads", args.threads,
 	               "Worker threads (0 = all cores); output is the "
 	               "same for any count")
@@ -33,13 +36,32 @@ void applyThreads(int threads)
 	cv::setNumThreads(threads > 0 ? threads : -1);
 }
 
+core::Result<core::SolverOptions> solverOptions(std::string_view preset,
+                                                const std::vector<std::string> &set)
+{
+	auto p = core::parsePreset(preset);
+	if (!p)
+		return std::unexpected(p.error());
+	core::SolverOptions options = core::SolverOptions::forPreset(*p);
+	for (const std::string &assignment : set) {
+		if (assignment == "help")
+			return core::makeError(core::ErrorCode::InvalidArgument,
+			                       "solver options of preset " + std::string(preset) +
+			                               ":\n" +
+			                               core::describeSolverOptions(options));
+		if (auto ok = core::setSolverOption(options, assignment); !ok)
+			return std::unexpected(ok.error());
+	}
+	return options;
+}
+
 core::Result<SolverSetup> makeSolver(const SolveArgs &args)
 {
-	auto preset = core::parsePreset(args.preset);
-	if (!preset)
-		return std::unexpected(preset.error());
+	auto options = solverOptions(args.preset, args.set);
+	if (!options)
+		return std::unexpected(options.error());
 	SolverSetup setup;
-	auto solver = core::CorrespondenceSolver::create(core::SolverOptions::forPreset(*preset));
+	auto solver = core::CorrespondenceSolver::create(*options);
 	if (!solver)
 		return std::unexpected(solver.error());
 	setup.solver = std::move(*solver);

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
@@ -19,9 +20,14 @@ namespace timeslice::app {
 struct SolveArgs {
 	std::string preset { core::presetName(core::kDefaultPreset) };
 	std::filesystem::path constraints;
+	std::vector<std::string> set; ///< name=value solver options.
 	int threads = 0;
 	bool quiet = false;
 };
+
+/// Solver options of \p preset with each name=value of \p set applied.
+core::Result<core::SolverOptions> solverOptions(std::string_view preset,
+                                                const std::vector<std::string> &set);
 
 /// Adds --preset, --constraints, --threads, --quiet to \p cmd.
 void addSolveOptions(CLI::App &cmd, SolveArgs &args);

@@ -23,6 +23,7 @@ struct EvalArgs {
 	std::filesystem::path data;
 	std::vector<std::string> sets;
 	std::vector<std::string> methods;
+	std::vector<std::string> set;
 	std::filesystem::path csv;
 	int limit = 0;
 	int threads = 0;
@@ -59,7 +60,7 @@ int runEval(const EvalArgs &args)
 
 	std::vector<std::unique_ptr<Method>> methods;
 	for (const std::string &name : args.methods) {
-		auto m = makeMethod(name);
+		auto m = makeMethod(name, args.set);
 		if (!m)
 			return fail(m.error());
 		methods.push_back(std::move(*m));
@@ -176,6 +177,9 @@ Command addEvalCommand(CLI::App &app)
 	        ->capture_default_str();
 	cmd->add_option("--limit", args->limit, "At most this many pairs per set (0 = all)")
 	        ->check(CLI::NonNegativeNumber);
+	cmd->add_option(
+	        "--opt", args->set,
+	        "Override one solver option of the solver presets, name=value (repeatable)");
 	cmd->add_option("--csv", args->csv, "Also write every score to this CSV file");
 	cmd->add_option("--threads", args->threads, "Worker threads (0 = all cores)");
 	cmd->add_flag("-q,--quiet", args->quiet, "No progress on stderr");

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "cli_common.h"
 #include "timeslice/core/solver.h"
 #include "timeslice/effects/cpu_renderer.h"
 
@@ -259,7 +260,8 @@ std::vector<std::string> knownMethodNames()
 	return { "blend", "dis", "farneback", "perceptual", "hybrid", "flow" };
 }
 
-core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name)
+core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
+                                                 const std::vector<std::string> &set)
 {
 	if (name == "blend")
 		return std::make_unique<BlendMethod>();
@@ -273,7 +275,10 @@ core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name)
 		        core::ErrorCode::InvalidArgument,
 		        "unknown method '" + name +
 		                "' (choose blend, dis, farneback, perceptual, hybrid, flow)");
-	auto solver = core::CorrespondenceSolver::create(core::SolverOptions::forPreset(*preset));
+	auto options = solverOptions(name, set);
+	if (!options)
+		return std::unexpected(options.error());
+	auto solver = core::CorrespondenceSolver::create(*options);
 	if (!solver)
 		return std::unexpected(solver.error());
 	return std::make_unique<SolverMethod>(std::move(*solver));

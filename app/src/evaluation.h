@@ -55,7 +55,9 @@ public:
 };
 
 /// Builds a method by name: blend, dis, farneback, perceptual, hybrid, flow.
-core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name);
+/// \p set holds name=value solver options applied to the solver presets.
+core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
+                                                 const std::vector<std::string> &set = {});
 
 /// Names makeMethod() accepts, peers first.
 std::vector<std::string> knownMethodNames();

@@ -31,6 +31,10 @@ Validation TransletOptions::validate()
 		invalid("ransacIterations must be >= 1");
 	if (minInliers < 1)
 		invalid("minInliers must be >= 1");
+	if (!(minInlierRatio >= 0.0 && minInlierRatio <= 1.0))
+		invalid("minInlierRatio must be in [0, 1]");
+	if (!(maxScaleChange >= 1.0) || !std::isfinite(maxScaleChange))
+		invalid("maxScaleChange must be >= 1");
 	if (!(mergeThreshold >= 0.0) || !std::isfinite(mergeThreshold))
 		invalid("mergeThreshold must be >= 0");
 	if (!(mergeThresholdDecay > 0.0 && mergeThresholdDecay <= 1.0))
@@ -48,10 +52,6 @@ Validation TransletOptions::validate()
 }
 
 namespace {
-
-/// Jacobian singular values of a plausible translet transform lie in this range.
-constexpr double kMinScale = 0.2;
-constexpr double kMaxScale = 5.0;
 
 /// Models from the richest down; the fallback ladder walks this list from the
 /// requested model towards pure translation.
@@ -152,9 +152,9 @@ std::vector<Box> segmentBoxes(const Segmentation &segmentation)
 
 /// A transform is plausible when it is finite, keeps w > 0 over the support
 /// (no horizon crosses it) and its Jacobian at the support's corners scales
-/// by [kMinScale, kMaxScale] without reflection. The Jacobian of a projective
+/// by [1 / maxScale, maxScale] without reflection. The Jacobian of a projective
 /// map is extreme at the corners of a box, so checking them bounds the box.
-bool plausible(const cv::Matx33d &h, const Box &box)
+bool plausible(const cv::Matx33d &h, const Box &box, double maxScale)
 {
 	for (int i = 0; i < 9; ++i)
 		if (!std::isfinite(h.val[i]))
@@ -176,7 +176,7 @@ bool plausible(const cv::Matx33d &h, const Box &box)
 				return false;
 			cv::Matx21d sv;
 			cv::SVD::compute(jac, sv, cv::SVD::NO_UV);
-			if (!(sv(0) <= kMaxScale && sv(1) >= kMinScale))
+			if (!(sv(0) <= maxScale && sv(1) >= 1.0 / maxScale))
 				return false;
 		}
 	return true;
@@ -385,9 +385,10 @@ FitResult fitTranslet(const std::vector<int> &edglets, const std::vector<cv::Poi
 			if (settled)
 				break;
 		}
-		if (!plausible(h, box))
+		if (!plausible(h, box, options.maxScaleChange))
 			continue;
-		if (inliers.size() < minInliers)
+		if (inliers.size() < minInliers ||
+		    double(inliers.size()) < options.minInlierRatio * double(edglets.size()))
 			continue;
 		result.bFromA = h;
 		result.inliers = std::move(inliers);

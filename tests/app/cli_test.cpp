@@ -19,17 +19,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Run {
+struct CliRun {
 	int exitCode = -1;
 	std::string output; ///< stdout and stderr together.
 };
 
-Run timeslice(const std::string &args)
+CliRun runTimeslice(const std::string &args)
 {
 	const char *bin = std::getenv("TIMESLICE_BIN");
 	const fs::path exe = fs::path(bin ? bin : ".") / "timeslice";
 	const std::string cmd = exe.string() + " " + args + " 2>&1";
-	Run run;
+	CliRun run;
 	FILE *pipe = popen(cmd.c_str(), "r");
 	if (!pipe)
 		return run;
@@ -66,7 +66,7 @@ protected:
 	void expectFailure(const std::string &args, const std::string &culprit,
 	                   const std::string &output)
 	{
-		const Run run = timeslice(args);
+		const CliRun run = runTimeslice(args);
 		EXPECT_NE(run.exitCode, 0) << run.output;
 		EXPECT_NE(run.output.find(culprit), std::string::npos) << run.output;
 		EXPECT_FALSE(fs::exists(output)) << output << " was left behind";
@@ -81,17 +81,17 @@ protected:
 TEST_F(Cli, HelpTeachesEveryCommand)
 {
 	for (const char *cmd : { "--help", "field --help", "interpolate --help", "eval --help" }) {
-		const Run run = timeslice(cmd);
+		const CliRun run = runTimeslice(cmd);
 		EXPECT_EQ(run.exitCode, 0) << cmd;
 		EXPECT_NE(run.output.find("--"), std::string::npos) << cmd;
 	}
-	EXPECT_NE(timeslice("field --help").output.find("--preset"), std::string::npos);
+	EXPECT_NE(runTimeslice("field --help").output.find("--preset"), std::string::npos);
 }
 
 TEST_F(Cli, FieldWritesAFieldFile)
 {
 	const std::string out = path("ab.flo");
-	const Run run = timeslice("field " + a_ + " " + b_ + " -o " + out + " --quiet");
+	const CliRun run = runTimeslice("field " + a_ + " " + b_ + " -o " + out + " --quiet");
 	ASSERT_EQ(run.exitCode, 0) << run.output;
 	auto field = timeslice::core::readField(out);
 	ASSERT_TRUE(field.has_value());
@@ -104,7 +104,7 @@ TEST_F(Cli, FieldWritesAFieldFile)
 TEST_F(Cli, InterpolateWritesFramesIntoAFolder)
 {
 	const std::string out = path("frames");
-	const Run run = timeslice("interpolate " + a_ + " " + b_ + " --frames 3 -o " + out + " -q");
+	const CliRun run = runTimeslice("interpolate " + a_ + " " + b_ + " --frames 3 -o " + out + " -q");
 	ASSERT_EQ(run.exitCode, 0) << run.output;
 	for (int i = 1; i <= 3; ++i) {
 		char name[32];
@@ -159,7 +159,7 @@ TEST_F(Cli, UniformImagesGiveAZeroField)
 	cv::imwrite(path("u1.png"), cv::Mat(40, 50, CV_8UC3, cv::Scalar(9, 99, 199)));
 	cv::imwrite(path("u2.png"), cv::Mat(40, 50, CV_8UC3, cv::Scalar(10, 98, 200)));
 	const std::string out = path("u.exr");
-	const Run run = timeslice("field " + path("u1.png") + " " + path("u2.png") + " -o " + out +
+	const CliRun run = runTimeslice("field " + path("u1.png") + " " + path("u2.png") + " -o " + out +
 	                          " -q --preset perceptual");
 	ASSERT_EQ(run.exitCode, 0) << run.output;
 	auto field = timeslice::core::readField(out);

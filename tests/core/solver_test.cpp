@@ -109,12 +109,15 @@ TEST_P(SolverPresets, SameOutputForOneAndTwoThreads)
 	EXPECT_EQ(cv::norm(one->flowBToA, two->flowBToA, cv::NORM_INF), 0.0);
 }
 
+std::string presetParamName(const ::testing::TestParamInfo<core::Preset> &param)
+{
+	return std::string(core::presetName(param.param));
+}
+
 INSTANTIATE_TEST_SUITE_P(All, SolverPresets,
-                         ::testing::Values(core::Preset::Perceptual, core::Preset::Hybrid,
-                                           core::Preset::Flow),
-                         [](const auto &info) {
-	                         return std::string(core::presetName(info.param));
-                         });
+			 ::testing::Values(core::Preset::Perceptual, core::Preset::Hybrid,
+					   core::Preset::Flow),
+			 presetParamName);
 
 TEST(Solver, RejectsPairsOfDifferentSize)
 {

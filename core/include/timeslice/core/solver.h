@@ -57,6 +57,15 @@ struct SolverOptions {
 	Validation validate();
 };
 
+/// \brief Sets one option by its dotted name, as in
+/// "matching.occlusionCost=0.4" or "translets.model=similarity".
+/// \retval ErrorCode::InvalidArgument Unknown name or unparsable value; the
+///         message lists what was expected.
+Result<void> setSolverOption(SolverOptions &options, std::string_view assignment);
+
+/// \brief Every settable option as "name = value" lines, for --help and logs.
+std::string describeSolverOptions(const SolverOptions &options);
+
 /// \brief Dense correspondence in both directions.
 struct FieldPair {
 	cv::Mat flowAToB; ///< CV_32FC2 on A's grid: A(p) ~ B(p + d(p)).

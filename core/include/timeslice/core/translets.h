@@ -29,6 +29,12 @@ struct TransletOptions {
 	/// A translet needs at least this many inlier matches to own a transform;
 	/// otherwise it is marked invalid and its motion is filled by diffusion.
 	int minInliers = 4;
+	/// ... and at least this fraction of its matched edglets must be inliers;
+	/// a translet whose matches mostly disagree is left to diffusion.
+	double minInlierRatio = 0.5;
+	/// Largest plausible change of scale: the Jacobian's singular values
+	/// must lie in [1 / maxScaleChange, maxScaleChange] over the support.
+	double maxScaleChange = 2.0;
 	/// Merging: neighbours whose transforms differ by less than this (mean
 	/// displacement difference over the union of both supports, pixels) are
 	/// merged greedily, most similar first. Lowered per outer iteration by
