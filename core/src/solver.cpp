@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
@@ -70,6 +71,12 @@ Validation SolverOptions::validate()
 		own.validity = Validity::Invalid;
 		own.message += "outerIterations must be in [1, 10]; ";
 	}
+	if (photometricStride < 1 || photometricStride > 16 || !(photometricTruncation > 0.0f) ||
+	    !(photometricMargin >= 0.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "photometricStride must be in [1, 16], photometricTruncation > 0, "
+		               "photometricMargin >= 0; ";
+	}
 	if (!(consistencyTolerance > 0.0f)) {
 		own.validity = Validity::Invalid;
 		own.message += "consistencyTolerance must be > 0; ";
@@ -99,11 +106,26 @@ namespace {
 /// Per-image preprocessing shared by both directions (ch. 4.3-4.5).
 struct Prepared {
 	cv::Mat image;
+	cv::Mat greyF; ///< CV_32F grey, lightly blurred: the photometric check's input.
 	EdgletSet edglets;
 	Segmentation segmentation;
 	cv::Mat descriptors;
 	std::vector<cv::Point2f> points;
+	/// Sample pixels of each segment (a regular sub-grid) for the photometric check.
+	std::vector<std::vector<cv::Point>> samples;
 };
+
+/// Every \p stride -th pixel in both directions, grouped by segment.
+std::vector<std::vector<cv::Point>> segmentSamples(const Segmentation &segmentation, int stride)
+{
+	std::vector<std::vector<cv::Point>> samples(segmentation.count);
+	for (int y = stride / 2; y < segmentation.labels.rows; y += stride) {
+		const int *label = segmentation.labels.ptr<int>(y);
+		for (int x = stride / 2; x < segmentation.labels.cols; x += stride)
+			samples[label[x]].emplace_back(x, y);
+	}
+	return samples;
+}
 
 Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
 {
@@ -121,6 +143,11 @@ Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
 	if (!descriptors)
 		return std::unexpected(descriptors.error());
 	p.descriptors = std::move(*descriptors);
+	p.samples = segmentSamples(p.segmentation, options.photometricStride);
+	cv::Mat grey;
+	cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+	grey.convertTo(p.greyF, CV_32F);
+	cv::GaussianBlur(p.greyF, p.greyF, cv::Size(5, 5), 1.0);
 	p.points.reserve(p.edglets.edglets.size());
 	for (const Edglet &e : p.edglets.edglets)
 		p.points.push_back(e.position);
@@ -133,6 +160,91 @@ cv::Point2f apply(const cv::Matx33d &h, cv::Point2f p)
 	if (std::abs(q[2]) < 1e-12)
 		return p;
 	return cv::Point2f(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
+}
+
+/// Mean truncated grey difference |A(p) - B(H p)| over \p samples.
+float photometricCost(const cv::Mat &greyA, const cv::Mat &greyB,
+                      const std::vector<cv::Point> &samples, const cv::Matx33d &h, float truncation)
+{
+	double sum = 0.0;
+	const float maxX = static_cast<float>(greyB.cols - 1),
+	            maxY = static_cast<float>(greyB.rows - 1);
+	for (const cv::Point &p : samples) {
+		const cv::Point2f q =
+		        apply(h, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)));
+		float cost = truncation;
+		if (q.x >= 0.0f && q.y >= 0.0f && q.x <= maxX && q.y <= maxY) {
+			const int x0 = std::min(static_cast<int>(q.x), greyB.cols - 2);
+			const int y0 = std::min(static_cast<int>(q.y), greyB.rows - 2);
+			const float fx = q.x - x0, fy = q.y - y0;
+			const float *r0 = greyB.ptr<float>(y0) + x0;
+			const float *r1 = greyB.ptr<float>(y0 + 1) + x0;
+			const float b = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) +
+			                fy * ((1 - fx) * r1[0] + fx * r1[1]);
+			cost = std::min(truncation, std::abs(greyA.at<float>(p) - b));
+		}
+		sum += cost;
+	}
+	return samples.empty() ? truncation : static_cast<float>(sum / samples.size());
+}
+
+/// Photometric verification of the translets, segment by segment: each
+/// segment takes whichever of its own translet's transform, its neighbours'
+/// translets' transforms and the identity best explains its pixels (mean
+/// truncated grey difference after warping). Matching can go wrong on
+/// repetitive texture and at occlusions (seed ch. 6 names "identifying
+/// invalid correspondences" as the open problem); the images themselves tell
+/// which of the nearby motions is right. Returns, per segment, whether it kept
+/// its own translet (only those keep their inlier edglets as boundary values).
+std::vector<bool> verifySegments(TransletSet &translets, const Prepared &from, const Prepared &to,
+                                 const SolverOptions &options)
+{
+	const Segmentation &seg = from.segmentation;
+	// The identity is one more candidate translet.
+	Translet identity;
+	identity.valid = true;
+	const int identityIndex = static_cast<int>(translets.translets.size());
+	translets.translets.push_back(identity);
+
+	std::vector<int> chosen(seg.count);
+	cv::parallel_for_(cv::Range(0, seg.count), [&](const cv::Range &range) {
+		for (int s = range.start; s < range.end; ++s) {
+			const int own = translets.transletOfSegment[s];
+			std::vector<int> candidates = { own };
+			for (int n : seg.neighbours[s])
+				candidates.push_back(translets.transletOfSegment[n]);
+			candidates.push_back(identityIndex);
+			std::sort(candidates.begin() + 1, candidates.end());
+			candidates.erase(std::unique(candidates.begin() + 1, candidates.end()),
+			                 candidates.end());
+			int best = own;
+			float bestCost =
+			        translets.translets[own].valid
+			                ? photometricCost(from.greyF, to.greyF, from.samples[s],
+			                                  translets.translets[own].bFromA,
+			                                  options.photometricTruncation)
+			                : std::numeric_limits<float>::infinity();
+			for (size_t c = 1; c < candidates.size(); ++c) {
+				const Translet &t = translets.translets[candidates[c]];
+				if (!t.valid || candidates[c] == own)
+					continue;
+				const float cost =
+				        photometricCost(from.greyF, to.greyF, from.samples[s],
+				                        t.bFromA, options.photometricTruncation);
+				if (cost + options.photometricMargin < bestCost) {
+					bestCost = cost;
+					best = candidates[c];
+				}
+			}
+			chosen[s] = best;
+		}
+	});
+	std::vector<bool> keptOwn(seg.count);
+	for (int s = 0; s < seg.count; ++s) {
+		keptOwn[s] = chosen[s] == translets.transletOfSegment[s];
+		translets.transletOfSegment[s] = chosen[s];
+	}
+	return keptOwn;
 }
 
 /// Field from \p from to \p to: the iterated match -> translets -> merge loop
@@ -196,10 +308,14 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 		}
 	}
 	*transletsOut = static_cast<int>(translets.translets.size());
+	const std::vector<bool> keptOwn =
+	        options.photometricCheck ? verifySegments(translets, from, to, options)
+	                                 : std::vector<bool>(from.segmentation.count, true);
 
 	DenseField dense = denseFieldFromTranslets(translets, from.segmentation);
 
-	// Inlier edglets keep their exact matched motion as boundary values.
+	// Inlier edglets keep their exact matched motion as boundary values,
+	// where their segment kept their translet.
 	cv::Mat fixed = cv::Mat::zeros(dense.flow.size(), CV_8U);
 	for (const Translet &t : translets.translets) {
 		if (!t.valid)
@@ -207,6 +323,8 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 		for (int i : t.inliers) {
 			const cv::Point2f p = from.points[i];
 			const int x = cvRound(p.x), y = cvRound(p.y);
+			if (!keptOwn[from.segmentation.labels.at<int>(y, x)])
+				continue;
 			dense.flow.at<cv::Vec2f>(y, x) =
 			        cv::Vec2f(pointsB[i].x - p.x, pointsB[i].y - p.y);
 			dense.known.at<uchar>(y, x) = 255;
@@ -261,6 +379,49 @@ cv::Mat disFlow(const cv::Mat &greyA, const cv::Mat &greyB)
 	cv::Mat flow;
 	dis->calc(greyA, greyB, flow);
 	return flow;
+}
+
+/// Per-pixel photometric cost of a field: |A(p) - B(p + d(p))| summed over
+/// the colour channels, averaged over a (2 r + 1)^2 window.
+cv::Mat warpCost(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flow, int radius)
+{
+	cv::Mat map(flow.size(), CV_32FC2);
+	for (int y = 0; y < flow.rows; ++y) {
+		const cv::Vec2f *d = flow.ptr<cv::Vec2f>(y);
+		cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
+		for (int x = 0; x < flow.cols; ++x)
+			m[x] = cv::Vec2f(x + d[x][0], y + d[x][1]);
+	}
+	cv::Mat warped, diff, cost;
+	cv::remap(b, warped, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+	cv::absdiff(a, warped, diff);
+	diff.convertTo(diff, CV_32FC3);
+	cv::transform(diff, cost, cv::Matx13f(1.0f, 1.0f, 1.0f));
+	cv::blur(cost, cost, cv::Size(2 * radius + 1, 2 * radius + 1), cv::Point(-1, -1),
+	         cv::BORDER_REPLICATE);
+	return cost;
+}
+
+/// Hybrid fusion: per pixel, the perceptual field where it explains the
+/// images at least as well as the dense flow (within \p margin), the dense
+/// flow elsewhere. Perceptual motion wins large displacements and wide
+/// baselines, where dense flow breaks; dense flow wins fine non-rigid detail.
+cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptual, const cv::Mat &dense,
+             int radius, float margin)
+{
+	const cv::Mat costP = warpCost(a, b, perceptual, radius);
+	const cv::Mat costD = warpCost(a, b, dense, radius);
+	cv::Mat out = perceptual.clone();
+	for (int y = 0; y < out.rows; ++y) {
+		const float *cp = costP.ptr<float>(y);
+		const float *cd = costD.ptr<float>(y);
+		const cv::Vec2f *d = dense.ptr<cv::Vec2f>(y);
+		cv::Vec2f *o = out.ptr<cv::Vec2f>(y);
+		for (int x = 0; x < out.cols; ++x)
+			if (cd[x] + margin < cp[x])
+				o[x] = d[x];
+	}
+	return out;
 }
 
 /// Hybrid: the perceptual field refined by OpenCV's variational refinement
@@ -366,6 +527,12 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 				out.flowBToA = std::move(*ba);
 			}
 			if (options_.preset == Preset::Hybrid) {
+				if (!report(progress, "fusion with dense flow", 0.85))
+					return cancelled();
+				out.flowAToB = fuse(a, b, out.flowAToB, disFlow(greyA, greyB),
+				                    options_.fusionRadius, options_.fusionMargin);
+				out.flowBToA = fuse(b, a, out.flowBToA, disFlow(greyB, greyA),
+				                    options_.fusionRadius, options_.fusionMargin);
 				if (!report(progress, "variational refinement", 0.9))
 					return cancelled();
 				refine(greyA, greyB, out.flowAToB, options_);

@@ -27,6 +27,12 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 	return {
 		{ "outerIterations", &o.outerIterations },
 		{ "consistencyTolerance", &o.consistencyTolerance },
+		{ "photometricCheck", &o.photometricCheck },
+		{ "photometricStride", &o.photometricStride },
+		{ "photometricTruncation", &o.photometricTruncation },
+		{ "photometricMargin", &o.photometricMargin },
+		{ "fusionRadius", &o.fusionRadius },
+		{ "fusionMargin", &o.fusionMargin },
 		{ "refinementIterations", &o.refinementIterations },
 		{ "refinementAlpha", &o.refinementAlpha },
 		{ "refinementDelta", &o.refinementDelta },

@@ -44,8 +44,22 @@ struct SolverOptions {
 	DiffusionOptions diffusion;
 	/// Outer iterations of match -> translets -> merge -> field (ch. 4.2).
 	int outerIterations = 3;
+	/// Photometric verification: each segment takes whichever of its own,
+	/// its neighbours' and the identity transform best explains its pixels
+	/// (mean grey difference, truncated at photometricTruncation grey levels,
+	/// sampled every photometricStride pixels); another transform must be
+	/// better by photometricMargin to replace the segment's own.
+	bool photometricCheck = true;
+	int photometricStride = 2;
+	float photometricTruncation = 30.0f;
+	float photometricMargin = 0.5f;
 	/// Forward-backward consistency tolerance for the validity mask, pixels.
 	float consistencyTolerance = 1.5f;
+	/// Hybrid: per-pixel fusion of the perceptual field with OpenCV DIS by
+	/// photometric cost (colour difference after warping, box window of
+	/// radius fusionRadius); DIS must be better by fusionMargin to win.
+	int fusionRadius = 3;
+	float fusionMargin = 0.0f;
 	/// Hybrid: variational refinement (OpenCV VariationalRefinement).
 	int refinementIterations = 5;
 	float refinementAlpha = 20.0f;

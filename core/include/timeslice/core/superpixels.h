@@ -15,8 +15,8 @@ namespace timeslice::core {
 struct SegmentationOptions {
 	/// Felzenszwalb-Huttenlocher parameters (OpenCV ximgproc GraphSegmentation).
 	double sigma = 0.8;
-	float k = 300.0f;
-	int minSize = 50;
+	float k = 100.0f;
+	int minSize = 20;
 	/// The segmentation runs on an image downscaled so its longer side is at
 	/// most this many pixels (labels are upsampled back); 0 = full size.
 	int maxWorkingSize = 640;

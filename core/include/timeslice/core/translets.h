@@ -20,7 +20,7 @@ enum class TransformModel {
 
 /// \brief Options of translet estimation and merging (ch. 4.6-4.7).
 struct TransletOptions {
-	TransformModel model = TransformModel::Affine;
+	TransformModel model = TransformModel::Similarity;
 	/// RANSAC inlier threshold, pixels of reprojection error.
 	double ransacThreshold = 2.0;
 	int ransacIterations = 500;
