@@ -47,7 +47,8 @@ int runInterpolate(const InterpolateArgs &args)
 	render.feather = !args.noFeather;
 	auto renderAt = [&](double t) {
 		return effects::interpolatePair(images->first, images->second, fields->flowAToB,
-		                                fields->flowBToA, static_cast<float>(t), render);
+		                                fields->flowBToA, fields->validA, fields->validB,
+		                                static_cast<float>(t), render);
 	};
 
 	if (!sequence) {

@@ -244,6 +244,7 @@ public:
 	core::Result<cv::Mat> render(double t) override
 	{
 		return effects::interpolatePair(a_, b_, fields_.flowAToB, fields_.flowBToA,
+		                                fields_.validA, fields_.validB,
 		                                static_cast<float>(t));
 	}
 

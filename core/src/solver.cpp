@@ -213,17 +213,22 @@ std::vector<bool> verifySegments(TransletSet &translets, const Prepared &from, c
 			std::vector<int> candidates = { own };
 			for (int n : seg.neighbours[s])
 				candidates.push_back(translets.transletOfSegment[n]);
-			candidates.push_back(identityIndex);
+			// The identity competes only against a transform of the segment's
+			// own: in a flat region it is as good as any motion.
+			if (translets.translets[own].valid)
+				candidates.push_back(identityIndex);
 			std::sort(candidates.begin() + 1, candidates.end());
 			candidates.erase(std::unique(candidates.begin() + 1, candidates.end()),
 			                 candidates.end());
 			int best = own;
+			// A segment without a transform of its own adopts another only
+			// if it explains the pixels well; otherwise diffusion fills it.
 			float bestCost =
 			        translets.translets[own].valid
 			                ? photometricCost(from.greyF, to.greyF, from.samples[s],
 			                                  translets.translets[own].bFromA,
 			                                  options.photometricTruncation)
-			                : std::numeric_limits<float>::infinity();
+			                : options.photometricAdopt;
 			for (size_t c = 1; c < candidates.size(); ++c) {
 				const Translet &t = translets.translets[candidates[c]];
 				if (!t.valid || candidates[c] == own)

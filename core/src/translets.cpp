@@ -35,6 +35,8 @@ Validation TransletOptions::validate()
 		invalid("minInlierRatio must be in [0, 1]");
 	if (!(maxScaleChange >= 1.0) || !std::isfinite(maxScaleChange))
 		invalid("maxScaleChange must be >= 1");
+	if (!(minInlierSpread >= 0.0) || !std::isfinite(minInlierSpread))
+		invalid("minInlierSpread must be >= 0");
 	if (!(mergeThreshold >= 0.0) || !std::isfinite(mergeThreshold))
 		invalid("mergeThreshold must be >= 0");
 	if (!(mergeThresholdDecay > 0.0 && mergeThresholdDecay <= 1.0))
@@ -180,6 +182,34 @@ bool plausible(const cv::Matx33d &h, const Box &box, double maxScale)
 				return false;
 		}
 	return true;
+}
+
+/// Standard deviation of \p points across their principal direction: the
+/// square root of the smaller eigenvalue of their covariance, pixels.
+double spreadOf(const std::vector<int> &indices, const std::vector<cv::Point2f> &points)
+{
+	if (indices.size() < 2)
+		return 0.0;
+	double mx = 0, my = 0;
+	for (int i : indices) {
+		mx += points[i].x;
+		my += points[i].y;
+	}
+	mx /= double(indices.size());
+	my /= double(indices.size());
+	double sxx = 0, syy = 0, sxy = 0;
+	for (int i : indices) {
+		const double dx = points[i].x - mx, dy = points[i].y - my;
+		sxx += dx * dx;
+		syy += dy * dy;
+		sxy += dx * dy;
+	}
+	sxx /= double(indices.size());
+	syy /= double(indices.size());
+	sxy /= double(indices.size());
+	const double half = 0.5 * (sxx + syy);
+	const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+	return std::sqrt(std::max(0.0, half - disc));
 }
 
 struct FitResult {
@@ -389,6 +419,11 @@ FitResult fitTranslet(const std::vector<int> &edglets, const std::vector<cv::Poi
 			continue;
 		if (inliers.size() < minInliers ||
 		    double(inliers.size()) < options.minInlierRatio * double(edglets.size()))
+			continue;
+		// Three or more inliers along one straight edge leave the motion
+		// along it free (the aperture problem): such a fit is unreliable.
+		// Fewer points cannot show a line; minInliers governs those.
+		if (inliers.size() >= 3 && spreadOf(inliers, pointsA) < options.minInlierSpread)
 			continue;
 		result.bFromA = h;
 		result.inliers = std::move(inliers);

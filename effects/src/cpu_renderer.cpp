@@ -141,6 +141,7 @@ struct LayerInput {
 	float scale = 1.0f;
 	float weight = 0.0f;
 	bool allowInvalid = false;
+	cv::Mat confidence; ///< CV_32F in [0, 1] or empty (all 1).
 };
 
 template <typename T> std::unique_ptr<T[]> uninitialised(std::size_t n)
@@ -294,7 +295,10 @@ void buildMesh(const LayerInput &layer, const RenderOptions &options, Mesh &mesh
 				out.x = cvRound(px * double(kSubpixelOne));
 				out.y = cvRound(py * double(kSubpixelOne));
 				out.depth = std::sqrt(u * u + v * v);
-				out.conn = bad ? 0.0f : std::max(c, floorC);
+				const float conf = layer.confidence.empty()
+				                           ? 1.0f
+				                           : layer.confidence.ptr<float>(sy)[sx];
+				out.conn = bad ? 0.0f : std::max(c, floorC) * conf;
 			}
 			for (int s = 0; s < mesh.segments; ++s) {
 				const int begin = s * kSegmentQuads;
@@ -676,9 +680,17 @@ core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
 			if (!std::isfinite(layer.weight) || layer.weight < 0.0f)
 				return invalid(name + " weight must be finite and >= 0, got " +
 				               std::to_string(layer.weight));
+			if (!layer.confidence.empty() &&
+			    (layer.confidence.type() != CV_32FC1 ||
+			     layer.confidence.size() != first.size() ||
+			     !cv::checkRange(layer.confidence, true, nullptr, 0.0, 1.0 + 1e-6)))
+				return invalid(name +
+				               " confidence must be CV_32FC1 of the image size "
+				               "with values in [0, 1], got " +
+				               describe(layer.confidence));
 			sum += layer.weight;
 			inputs.push_back(LayerInput { layer.image, layer.displacement, 1.0f,
-			                              layer.weight, false });
+			                              layer.weight, false, layer.confidence });
 		}
 		if (std::abs(sum - 1.0) > 1e-4)
 			return invalid(
@@ -694,6 +706,14 @@ core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
 
 core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
                                       const cv::Mat &flowBToA, float alpha,
+                                      const RenderOptions &options)
+{
+	return interpolatePair(a, b, flowAToB, flowBToA, cv::Mat(), cv::Mat(), alpha, options);
+}
+
+core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
+                                      const cv::Mat &flowBToA, const cv::Mat &validA,
+                                      const cv::Mat &validB, float alpha,
                                       const RenderOptions &options)
 {
 	try {
@@ -717,9 +737,23 @@ core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const 
 		if (!(alpha >= 0.0f && alpha <= 1.0f))
 			return invalid("interpolatePair: alpha must be in [0, 1], got " +
 			               std::to_string(alpha));
+		for (const cv::Mat *mask : { &validA, &validB })
+			if (!mask->empty() && (mask->type() != CV_8UC1 || mask->size() != a.size()))
+				return invalid("interpolatePair: validity masks must be CV_8UC1 of "
+				               "the image size, got " +
+				               describe(*mask));
+		// Pixels without a consistent correspondence (occluded or unsure)
+		// keep a small share, so they still show where nothing else covers.
+		auto confidenceOf = [&](const cv::Mat &mask) {
+			cv::Mat c;
+			if (!mask.empty())
+				mask.convertTo(c, CV_32F, (1.0 - options.invalidConfidence) / 255.0,
+				               options.invalidConfidence);
+			return c;
+		};
 		const LayerInput inputs[] = {
-			{ a, flowAToB, alpha, 1.0f - alpha, true },
-			{ b, flowBToA, 1.0f - alpha, alpha, true },
+			{ a, flowAToB, alpha, 1.0f - alpha, true, confidenceOf(validA) },
+			{ b, flowBToA, 1.0f - alpha, alpha, true, confidenceOf(validB) },
 		};
 		return render(inputs, options);
 	} catch (const cv::Exception &e) {

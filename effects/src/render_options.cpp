@@ -19,6 +19,10 @@ core::Validation RenderOptions::validate()
 		v.validity = core::Validity::Invalid;
 		v.message += "featherThreshold must be > 0; ";
 	}
+	if (!(invalidConfidence >= 0.0f && invalidConfidence <= 1.0f)) {
+		v.validity = core::Validity::Invalid;
+		v.message += "invalidConfidence must be in [0, 1]; ";
+	}
 	return v;
 }
 

@@ -104,7 +104,8 @@ TEST_F(Cli, FieldWritesAFieldFile)
 TEST_F(Cli, InterpolateWritesFramesIntoAFolder)
 {
 	const std::string out = path("frames");
-	const CliRun run = runTimeslice("interpolate " + a_ + " " + b_ + " --frames 3 -o " + out + " -q");
+	const CliRun run =
+	        runTimeslice("interpolate " + a_ + " " + b_ + " --frames 3 -o " + out + " -q");
 	ASSERT_EQ(run.exitCode, 0) << run.output;
 	for (int i = 1; i <= 3; ++i) {
 		char name[32];
@@ -159,8 +160,8 @@ TEST_F(Cli, UniformImagesGiveAZeroField)
 	cv::imwrite(path("u1.png"), cv::Mat(40, 50, CV_8UC3, cv::Scalar(9, 99, 199)));
 	cv::imwrite(path("u2.png"), cv::Mat(40, 50, CV_8UC3, cv::Scalar(10, 98, 200)));
 	const std::string out = path("u.exr");
-	const CliRun run = runTimeslice("field " + path("u1.png") + " " + path("u2.png") + " -o " + out +
-	                          " -q --preset perceptual");
+	const CliRun run = runTimeslice("field " + path("u1.png") + " " + path("u2.png") + " -o " +
+	                                out + " -q --preset perceptual");
 	ASSERT_EQ(run.exitCode, 0) << run.output;
 	auto field = timeslice::core::readField(out);
 	ASSERT_TRUE(field.has_value());

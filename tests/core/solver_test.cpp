@@ -115,9 +115,9 @@ std::string presetParamName(const ::testing::TestParamInfo<core::Preset> &param)
 }
 
 INSTANTIATE_TEST_SUITE_P(All, SolverPresets,
-			 ::testing::Values(core::Preset::Perceptual, core::Preset::Hybrid,
-					   core::Preset::Flow),
-			 presetParamName);
+                         ::testing::Values(core::Preset::Perceptual, core::Preset::Hybrid,
+                                           core::Preset::Flow),
+                         presetParamName);
 
 TEST(Solver, RejectsPairsOfDifferentSize)
 {

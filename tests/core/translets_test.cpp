@@ -257,6 +257,8 @@ TEST(Translets, OptionsValidate)
 	             [](TransletOptions &o) { o.ransacThreshold = -1.0; },
 	             [](TransletOptions &o) { o.ransacIterations = 0; },
 	             [](TransletOptions &o) { o.minInliers = 0; },
+	             [](TransletOptions &o) { o.minInlierRatio = 1.5; },
+	             [](TransletOptions &o) { o.maxScaleChange = 0.5; },
 	             [](TransletOptions &o) { o.mergeThresholdDecay = 1.5; },
 	             [](TransletOptions &o) { o.mergeMinInlierRatio = 2.0; },
 	             [](TransletOptions &o) { o.model = TransformModel(7); } }) {
@@ -280,6 +282,7 @@ TEST(Translets, MergesNeighboursSharingATransform)
 	const cv::Matx33d bottom = affine(0.97, -0.02, 0.01, -15.0, 12.0);
 	const Scene scene = twoGroupScene(top, bottom, 21);
 	TransletOptions options;
+	options.model = TransformModel::Affine;
 	auto set = estimateTranslets(scene.seg, scene.a, scene.b, scene.matched, options);
 	ASSERT_TRUE(set);
 	auto merges = mergeTranslets(*set, scene.seg, scene.a, scene.b, 3.0, options);
@@ -441,4 +444,38 @@ TEST(Translets, DeterministicAcrossThreadCountsAndRuns)
 }
 
 } // namespace
+
+TEST(Translets, CollinearInliersAreInvalid)
+{
+	// The aperture problem: matches along one straight edge cannot tell the
+	// motion along it, so such a translet must be left to diffusion.
+	Segmentation seg;
+	seg.labels = cv::Mat(40, 60, CV_32S, cv::Scalar(0));
+	seg.count = 1;
+	seg.neighbours = { {} };
+	std::vector<cv::Point2f> a, b;
+	for (int i = 0; i < 20; ++i) {
+		a.emplace_back(10.0f + 2.0f * i, 20.0f);
+		b.emplace_back(13.0f + 2.0f * i, 20.0f);
+	}
+	seg.edgletsOfSegment = { {} };
+	for (int i = 0; i < 20; ++i)
+		seg.edgletsOfSegment[0].push_back(i);
+	const std::vector<bool> matched(a.size(), true);
+	TransletOptions options;
+	auto line = estimateTranslets(seg, a, b, matched, options);
+	ASSERT_TRUE(line);
+	EXPECT_FALSE(line->translets[0].valid);
+
+	// The same matches spread over two rows determine the motion.
+	for (int i = 10; i < 20; ++i) {
+		a[i].y = 30.0f;
+		b[i].y = 30.0f;
+	}
+	auto spread = estimateTranslets(seg, a, b, matched, options);
+	ASSERT_TRUE(spread);
+	ASSERT_TRUE(spread->translets[0].valid);
+	EXPECT_LT(maxDiff(spread->translets[0].bFromA, affine(1.0, 0.0, 0.0, 3.0, 0.0)), 1e-3);
+}
+
 } // namespace timeslice::core

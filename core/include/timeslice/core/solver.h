@@ -53,6 +53,9 @@ struct SolverOptions {
 	int photometricStride = 2;
 	float photometricTruncation = 30.0f;
 	float photometricMargin = 0.5f;
+	/// A segment with no valid transform of its own adopts a neighbour's or
+	/// the identity only below this mean grey difference.
+	float photometricAdopt = 6.0f;
 	/// Forward-backward consistency tolerance for the validity mask, pixels.
 	float consistencyTolerance = 1.5f;
 	/// Hybrid: per-pixel fusion of the perceptual field with OpenCV DIS by

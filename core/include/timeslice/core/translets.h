@@ -35,6 +35,10 @@ struct TransletOptions {
 	/// Largest plausible change of scale: the Jacobian's singular values
 	/// must lie in [1 / maxScaleChange, maxScaleChange] over the support.
 	double maxScaleChange = 2.0;
+	/// Inliers must spread at least this far (pixels, standard deviation
+	/// across their principal direction): inliers on one straight edge leave
+	/// the motion along it undetermined.
+	double minInlierSpread = 0.75;
 	/// Merging: neighbours whose transforms differ by less than this (mean
 	/// displacement difference over the union of both supports, pixels) are
 	/// merged greedily, most similar first. Lowered per outer iteration by

@@ -22,6 +22,9 @@ struct RenderOptions {
 	/// than featherThreshold pixels between neighbours get a 3x3 low-pass.
 	bool feather = true;
 	float featherThreshold = 2.0f;
+	/// Connectedness factor of pixels the solver marked invalid (occluded or
+	/// inconsistent both ways), when validity masks are given.
+	float invalidConfidence = 0.25f;
 
 	core::Validation validate();
 };
@@ -32,6 +35,9 @@ struct WarpLayer {
 	cv::Mat image; ///< CV_8UC3.
 	cv::Mat displacement; ///< CV_32FC2 on the image's grid, pixels; finite.
 	float weight = 0.0f; ///< Blend weight alpha_i; the weights of all layers sum to 1.
+	/// Optional CV_32F per-pixel confidence in [0, 1] on the image's grid,
+	/// multiplied into the connectedness (empty = 1 everywhere).
+	cv::Mat confidence;
 };
 
 /// \brief Forward-warps each layer's per-pixel triangle mesh by its
@@ -63,6 +69,15 @@ core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
 /// \context As renderLayers().
 core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
                                       const cv::Mat &flowBToA, float alpha,
+                                      const RenderOptions &options = {});
+
+/// \brief As above, with the solver's validity masks (CV_8UC1, 255 = the
+/// correspondence is consistent both ways, 0 = occluded or unsure; empty =
+/// all valid): an invalid pixel's connectedness is scaled by
+/// RenderOptions::invalidConfidence, so the other image shows there.
+core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flowAToB,
+                                      const cv::Mat &flowBToA, const cv::Mat &validA,
+                                      const cv::Mat &validB, float alpha,
                                       const RenderOptions &options = {});
 
 /// \brief Connectedness c = 1 - div(d)^2 clamped to [0, 1] (eq. 5.3), CV_32F.
