@@ -676,6 +676,17 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 	for (int k = 0; k < orientations; ++k)
 		if (level[k] == Level::Exact && (best < 0 || strengths[k] > strengths[best]))
 			best = k;
+	if (best < 0) {
+		// Rounding can leave every upper bound just below the floor (a lower
+		// bound), so that no orientation was solved: solve the one with the
+		// largest lower bound.
+		best = 0;
+		for (int k = 1; k < orientations; ++k)
+			if (strengths[k] > strengths[best])
+				best = k;
+		while (level[best] != Level::Exact)
+			refine(best);
+	}
 	for (int k : { (best + orientations - 1) % orientations, (best + 1) % orientations })
 		while (level[k] != Level::Exact)
 			refine(k);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <string>
 
@@ -67,6 +68,12 @@ Validation SolverOptions::validate()
 	merge(v, translets.validate(), "translets");
 	merge(v, diffusion.validate(), "diffusion");
 	Validation own;
+	if (pyramidLevels < 1 || pyramidLevels > 6 || pyramidMinSize < 16 || coarseIterations < 1 ||
+	    coarseIterations > 10 || !(pyramidSearchRadius > 0.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "pyramidLevels must be in [1, 6], pyramidMinSize >= 16, "
+		               "coarseIterations in [1, 10], pyramidSearchRadius > 0; ";
+	}
 	if (outerIterations < 1 || outerIterations > 10) {
 		own.validity = Validity::Invalid;
 		own.message += "outerIterations must be in [1, 10]; ";
@@ -252,6 +259,39 @@ std::vector<bool> verifySegments(TransletSet &translets, const Prepared &from, c
 	return keptOwn;
 }
 
+cv::Point2f centroid(const std::vector<cv::Point2f> &polygon)
+{
+	cv::Point2f c(0.0f, 0.0f);
+	for (const cv::Point2f &p : polygon)
+		c += p;
+	return c * (1.0f / static_cast<float>(polygon.size()));
+}
+
+/// First-round predictions: each edglet moved by the coarser level's field
+/// (when there is one), and, from the user's corrections, an edglet inside a
+/// region of A looked for around the same place relative to the
+/// corresponding region of B (offset of the polygons' centroids), so a
+/// correction also works beyond the search radius. Empty when neither exists.
+std::vector<cv::Point2f> initialPredictions(const std::vector<cv::Point2f> &points,
+                                            const cv::Mat &initial, const Constraints &constraints)
+{
+	if (constraints.empty() && initial.empty())
+		return {};
+	std::vector<cv::Point2f> predicted = points;
+	if (!initial.empty())
+		for (cv::Point2f &p : predicted) {
+			const cv::Vec2f d = initial.at<cv::Vec2f>(cvRound(p.y), cvRound(p.x));
+			p += cv::Point2f(d[0], d[1]);
+		}
+	for (const RegionCorrespondence &r : constraints.regions) {
+		const cv::Point2f offset = centroid(r.regionInB) - centroid(r.regionInA);
+		for (size_t i = 0; i < points.size(); ++i)
+			if (cv::pointPolygonTest(r.regionInA, points[i], false) >= 0)
+				predicted[i] = points[i] + offset;
+	}
+	return predicted;
+}
+
 /// Field from \p from to \p to: the iterated match -> translets -> merge loop
 /// (ch. 4.5-4.7), then the dense field and its diffusion (ch. 4.8).
 ///
@@ -260,8 +300,8 @@ std::vector<bool> verifySegments(TransletSet &translets, const Prepared &from, c
 /// dense field is built and diffused once, after the last round; the result
 /// of the last round is the same, at a fraction of the cost.
 Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
-                               const Constraints &constraints, const SolverOptions &options,
-                               int *matchedOut, int *transletsOut)
+                               const Constraints &constraints, const cv::Mat &initial,
+                               const SolverOptions &options, int *matchedOut, int *transletsOut)
 {
 	const size_t n = from.points.size();
 	MatchingInput input;
@@ -270,6 +310,7 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	input.edgletsB = &to.edglets.edglets;
 	input.descriptorsB = &to.descriptors;
 	input.constraints = constraints.empty() ? nullptr : &constraints;
+	input.predictedInB = initialPredictions(from.points, initial, constraints);
 
 	std::vector<cv::Point2f> pointsB(n);
 	std::vector<bool> matched(n, false);
@@ -339,8 +380,9 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	return diffuseField(dense.flow, from.image, fixed, dense.known, options.diffusion);
 }
 
-/// valid(p) = |d_ab(p) + d_ba(p + d_ab(p))| < tolerance.
-cv::Mat consistency(const cv::Mat &flowAB, const cv::Mat &flowBA, float tolerance)
+/// Forward-backward error |d_ab(p) + d_ba(p + d_ab(p))|, pixels (CV_32F);
+/// +infinity where p + d_ab(p) leaves the image.
+cv::Mat consistencyError(const cv::Mat &flowAB, const cv::Mat &flowBA)
 {
 	cv::Mat map(flowAB.size(), CV_32FC2);
 	for (int y = 0; y < flowAB.rows; ++y) {
@@ -352,21 +394,28 @@ cv::Mat consistency(const cv::Mat &flowAB, const cv::Mat &flowBA, float toleranc
 	cv::Mat back;
 	cv::remap(flowBA, back, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
 	          cv::Scalar(std::nanf(""), std::nanf("")));
-	cv::Mat valid(flowAB.size(), CV_8U);
-	const float tol2 = tolerance * tolerance;
+	cv::Mat error(flowAB.size(), CV_32F);
 	for (int y = 0; y < flowAB.rows; ++y) {
 		const cv::Vec2f *d = flowAB.ptr<cv::Vec2f>(y);
 		const cv::Vec2f *b = back.ptr<cv::Vec2f>(y);
 		const cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
-		uchar *v = valid.ptr<uchar>(y);
+		float *e = error.ptr<float>(y);
 		for (int x = 0; x < flowAB.cols; ++x) {
-			const float ex = d[x][0] + b[x][0], ey = d[x][1] + b[x][1];
 			const bool inside = m[x][0] >= 0 && m[x][1] >= 0 &&
 			                    m[x][0] <= flowAB.cols - 1 &&
 			                    m[x][1] <= flowAB.rows - 1;
-			v[x] = inside && ex * ex + ey * ey < tol2 ? 255 : 0;
+			e[x] = inside ? std::hypot(d[x][0] + b[x][0], d[x][1] + b[x][1])
+			              : std::numeric_limits<float>::infinity();
 		}
 	}
+	return error;
+}
+
+/// valid(p) = |d_ab(p) + d_ba(p + d_ab(p))| < tolerance, as a CV_8U mask.
+cv::Mat consistency(const cv::Mat &flowAB, const cv::Mat &flowBA, float tolerance)
+{
+	const cv::Mat error = consistencyError(flowAB, flowBA);
+	cv::Mat valid = error < tolerance; // NaN and +inf compare false: invalid.
 	return valid;
 }
 
@@ -411,19 +460,29 @@ cv::Mat warpCost(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flow, int ra
 /// images at least as well as the dense flow (within \p margin), the dense
 /// flow elsewhere. Perceptual motion wins large displacements and wide
 /// baselines, where dense flow breaks; dense flow wins fine non-rigid detail.
-cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptual, const cv::Mat &dense,
-             int radius, float margin)
+cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptualAB,
+             const cv::Mat &perceptualBA, const cv::Mat &denseAB, const cv::Mat &denseBA,
+             const SolverOptions &options)
 {
-	const cv::Mat costP = warpCost(a, b, perceptual, radius);
-	const cv::Mat costD = warpCost(a, b, dense, radius);
-	cv::Mat out = perceptual.clone();
+	// Photometric cost plus the forward-backward error (capped): a field
+	// that explains the colours but not the way back is overfitting.
+	auto cost = [&](const cv::Mat &ab, const cv::Mat &ba) {
+		cv::Mat e = cv::min(consistencyError(ab, ba), options.fusionConsistencyCap);
+		cv::blur(e, e, cv::Size(2 * options.fusionRadius + 1, 2 * options.fusionRadius + 1),
+		         cv::Point(-1, -1), cv::BORDER_REPLICATE);
+		return warpCost(a, b, ab, options.fusionRadius) +
+		       options.fusionConsistencyWeight * e;
+	};
+	const cv::Mat costP = cost(perceptualAB, perceptualBA);
+	const cv::Mat costD = cost(denseAB, denseBA);
+	cv::Mat out = perceptualAB.clone();
 	for (int y = 0; y < out.rows; ++y) {
 		const float *cp = costP.ptr<float>(y);
 		const float *cd = costD.ptr<float>(y);
-		const cv::Vec2f *d = dense.ptr<cv::Vec2f>(y);
+		const cv::Vec2f *d = denseAB.ptr<cv::Vec2f>(y);
 		cv::Vec2f *o = out.ptr<cv::Vec2f>(y);
 		for (int x = 0; x < out.cols; ++x)
-			if (cd[x] + margin < cp[x])
+			if (cd[x] + options.fusionMargin < cp[x])
 				o[x] = d[x];
 	}
 	return out;
@@ -453,6 +512,110 @@ bool report(const ProgressCallback &progress, std::string_view stage, double fra
 std::unexpected<Error> cancelled()
 {
 	return makeError(ErrorCode::Cancelled, "solve cancelled");
+}
+
+/// Runs \p first and \p second, at the same time when OpenCV may use more
+/// than one thread. Both only write their own results, and every stage is
+/// deterministic, so the output is the same either way; the A and B halves
+/// of the solver are largely serial inside (graph segmentation, auction), so
+/// running them side by side is what uses a second core.
+template <typename F, typename G> void both(F &&first, G &&second)
+{
+	if (cv::getNumThreads() <= 1) {
+		first();
+		second();
+		return;
+	}
+	auto other = std::async(std::launch::async, std::forward<G>(second));
+	first();
+	other.get();
+}
+
+/// The perceptual fields both ways (ch. 4), coarse to fine: with
+/// levels > 1 the pair is first solved at half size, and that field seeds
+/// the first round of matching here, so motions beyond the search radius
+/// are found.
+Result<std::pair<cv::Mat, cv::Mat>> solvePerceptual(const cv::Mat &a, const cv::Mat &b,
+                                                    const Constraints &constraints,
+                                                    const SolverOptions &options, int levels,
+                                                    const ProgressCallback &progress,
+                                                    SolveStats &st)
+{
+	cv::Mat initAB, initBA;
+	if (levels > 1 && std::min(a.cols, a.rows) >= 2 * options.pyramidMinSize) {
+		const cv::Size half((a.cols + 1) / 2, (a.rows + 1) / 2);
+		cv::Mat ha, hb;
+		cv::resize(a, ha, half, 0, 0, cv::INTER_AREA);
+		cv::resize(b, hb, half, 0, 0, cv::INTER_AREA);
+		SolverOptions coarse = options;
+		coarse.outerIterations = options.coarseIterations;
+		coarse.edglets.minEdglets = std::max(1, options.edglets.minEdglets / 2);
+		coarse.edglets.targetEdglets =
+		        std::max(coarse.edglets.minEdglets, options.edglets.targetEdglets / 2);
+		const float sx = static_cast<float>(half.width) / a.cols;
+		const float sy = static_cast<float>(half.height) / a.rows;
+		Constraints scaled = constraints;
+		for (RegionCorrespondence &r : scaled.regions)
+			for (auto *polygon : { &r.regionInA, &r.regionInB })
+				for (cv::Point2f &p : *polygon)
+					p = cv::Point2f(p.x * sx, p.y * sy);
+		SolveStats coarseStats;
+		auto fields = solvePerceptual(ha, hb, scaled, coarse, levels - 1, {}, coarseStats);
+		if (!fields)
+			return std::unexpected(fields.error());
+		auto upsample = [&](const cv::Mat &f) {
+			cv::Mat up;
+			cv::resize(f, up, a.size(), 0, 0, cv::INTER_LINEAR);
+			cv::multiply(up, cv::Scalar(1.0f / sx, 1.0f / sy), up);
+			return up;
+		};
+		initAB = upsample(fields->first);
+		initBA = upsample(fields->second);
+	}
+
+	// Seeded by a coarser level, motion is already known to about a coarse
+	// pixel or two: the search can stay local.
+	SolverOptions level = options;
+	if (!initAB.empty())
+		level.matching.searchRadius =
+		        std::min(options.matching.searchRadius, options.pyramidSearchRadius);
+	if (!report(progress, "edglets, segments, descriptors", 0.1))
+		return cancelled();
+	Result<Prepared> pa, pb;
+	both([&] { pa = prepare(a, options); }, [&] { pb = prepare(b, options); });
+	if (!pa)
+		return std::unexpected(pa.error());
+	if (!pb)
+		return std::unexpected(pb.error());
+	st.edgletsA = static_cast<int>(pa->points.size());
+	st.edgletsB = static_cast<int>(pb->points.size());
+	st.segmentsA = pa->segmentation.count;
+	st.segmentsB = pb->segmentation.count;
+
+	if (pa->points.empty() || pb->points.empty()) {
+		// No edges in one image: nothing can be matched, and a uniform
+		// image is best explained by no motion.
+		const cv::Mat zero = cv::Mat::zeros(a.size(), CV_32FC2);
+		return std::make_pair(zero.clone(), zero.clone());
+	}
+	if (!report(progress, "matching, translets, diffusion", 0.4))
+		return cancelled();
+	const Constraints reversed = constraints.reversed();
+	Result<cv::Mat> ab, ba;
+	both(
+	        [&] {
+		        ab = solveDirection(*pa, *pb, constraints, initAB, level, &st.matchedAToB,
+		                            &st.transletsAToB);
+	        },
+	        [&] {
+		        ba = solveDirection(*pb, *pa, reversed, initBA, level, &st.matchedBToA,
+		                            &st.transletsBToA);
+	        });
+	if (!ab)
+		return std::unexpected(ab.error());
+	if (!ba)
+		return std::unexpected(ba.error());
+	return std::make_pair(std::move(*ab), std::move(*ba));
 }
 
 } // namespace
@@ -494,50 +657,22 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 				return cancelled();
 			out.flowBToA = disFlow(greyB, greyA);
 		} else {
-			if (!report(progress, "edglets, segments, descriptors", 0.0))
-				return cancelled();
-			auto pa = prepare(a, options_);
-			if (!pa)
-				return std::unexpected(pa.error());
-			if (!report(progress, "edglets, segments, descriptors", 0.2))
-				return cancelled();
-			auto pb = prepare(b, options_);
-			if (!pb)
-				return std::unexpected(pb.error());
-			st.edgletsA = static_cast<int>(pa->points.size());
-			st.edgletsB = static_cast<int>(pb->points.size());
-			st.segmentsA = pa->segmentation.count;
-			st.segmentsB = pb->segmentation.count;
-
-			if (pa->points.empty() || pb->points.empty()) {
-				// No edges in one image: nothing can be matched, and a
-				// uniform image is best explained by no motion.
-				out.flowAToB = zero.clone();
-				out.flowBToA = zero.clone();
-			} else {
-				if (!report(progress, "matching A to B", 0.4))
-					return cancelled();
-				auto ab = solveDirection(*pa, *pb, constraints, options_,
-				                         &st.matchedAToB, &st.transletsAToB);
-				if (!ab)
-					return std::unexpected(ab.error());
-				if (!report(progress, "matching B to A", 0.7))
-					return cancelled();
-				const Constraints reversed = constraints.reversed();
-				auto ba = solveDirection(*pb, *pa, reversed, options_,
-				                         &st.matchedBToA, &st.transletsBToA);
-				if (!ba)
-					return std::unexpected(ba.error());
-				out.flowAToB = std::move(*ab);
-				out.flowBToA = std::move(*ba);
-			}
+			auto fields = solvePerceptual(a, b, constraints, options_,
+			                              options_.pyramidLevels, progress, st);
+			if (!fields)
+				return std::unexpected(fields.error());
+			out.flowAToB = std::move(fields->first);
+			out.flowBToA = std::move(fields->second);
 			if (options_.preset == Preset::Hybrid) {
 				if (!report(progress, "fusion with dense flow", 0.85))
 					return cancelled();
-				out.flowAToB = fuse(a, b, out.flowAToB, disFlow(greyA, greyB),
-				                    options_.fusionRadius, options_.fusionMargin);
-				out.flowBToA = fuse(b, a, out.flowBToA, disFlow(greyB, greyA),
-				                    options_.fusionRadius, options_.fusionMargin);
+				const cv::Mat denseAB = disFlow(greyA, greyB);
+				const cv::Mat denseBA = disFlow(greyB, greyA);
+				cv::Mat fusedAB = fuse(a, b, out.flowAToB, out.flowBToA, denseAB,
+				                       denseBA, options_);
+				out.flowBToA = fuse(b, a, out.flowBToA, out.flowAToB, denseBA,
+				                    denseAB, options_);
+				out.flowAToB = std::move(fusedAB);
 				if (!report(progress, "variational refinement", 0.9))
 					return cancelled();
 				refine(greyA, greyB, out.flowAToB, options_);

@@ -26,6 +26,10 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 {
 	return {
 		{ "outerIterations", &o.outerIterations },
+		{ "pyramidLevels", &o.pyramidLevels },
+		{ "pyramidMinSize", &o.pyramidMinSize },
+		{ "coarseIterations", &o.coarseIterations },
+		{ "pyramidSearchRadius", &o.pyramidSearchRadius },
 		{ "consistencyTolerance", &o.consistencyTolerance },
 		{ "photometricCheck", &o.photometricCheck },
 		{ "photometricStride", &o.photometricStride },
@@ -34,6 +38,8 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 		{ "photometricAdopt", &o.photometricAdopt },
 		{ "fusionRadius", &o.fusionRadius },
 		{ "fusionMargin", &o.fusionMargin },
+		{ "fusionConsistencyWeight", &o.fusionConsistencyWeight },
+		{ "fusionConsistencyCap", &o.fusionConsistencyCap },
 		{ "refinementIterations", &o.refinementIterations },
 		{ "refinementAlpha", &o.refinementAlpha },
 		{ "refinementDelta", &o.refinementDelta },

@@ -159,3 +159,47 @@ TEST(Solver, RealPairPerceptualBeatsZeroMotion)
 	cv::cvtColor(warped, gw, cv::COLOR_BGR2GRAY);
 	EXPECT_LT(cv::norm(ga, gw, cv::NORM_L1), 0.8 * cv::norm(ga, gb, cv::NORM_L1));
 }
+
+TEST(Solver, CoarseToFineFindsMotionBeyondTheSearchRadius)
+{
+	const cv::Size size(320, 200);
+	const cv::Mat a = test::texturedImage(size, 13, 16);
+	const cv::Mat b = test::sampleAlong(a, test::constantField(size, -70.0f, 0.0f));
+	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Perceptual);
+	const cv::Rect inner(90, 30, 140, 140);
+	options.pyramidLevels = 1;
+	auto single = core::CorrespondenceSolver::create(options).value()->solve(a, b);
+	options.pyramidLevels = 3;
+	auto pyramid = core::CorrespondenceSolver::create(options).value()->solve(a, b);
+	ASSERT_TRUE(single && pyramid);
+	const double singleEpe = meanEpe(single->flowAToB(inner), 70.0f, 0.0f, 0);
+	const double pyramidEpe = meanEpe(pyramid->flowAToB(inner), 70.0f, 0.0f, 0);
+	EXPECT_GT(singleEpe, 10.0);
+	EXPECT_LT(pyramidEpe, 0.25 * singleEpe);
+}
+
+TEST(Solver, ConstraintsReachBeyondTheSearchRadius)
+{
+	// B is A moved 70 px to the right, beyond the matcher's search radius
+	// on a single pyramid level: unaided, the solver cannot find it; a user
+	// correction marking the corresponding regions lets it.
+	const cv::Size size(320, 200);
+	const cv::Mat a = test::texturedImage(size, 13, 16);
+	const cv::Mat b = test::sampleAlong(a, test::constantField(size, -70.0f, 0.0f));
+	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Perceptual);
+	options.pyramidLevels = 1;
+	auto solver = core::CorrespondenceSolver::create(options);
+	ASSERT_TRUE(solver);
+	const cv::Rect inner(90, 30, 140, 140);
+	auto unaided = (*solver)->solve(a, b);
+	ASSERT_TRUE(unaided);
+	EXPECT_GT(meanEpe(unaided->flowAToB(inner), 70.0f, 0.0f, 0), 10.0);
+
+	core::Constraints constraints;
+	constraints.regions.push_back({ { { 0, 0 }, { 249, 0 }, { 249, 199 }, { 0, 199 } },
+	                                { { 70, 0 }, { 319, 0 }, { 319, 199 }, { 70, 199 } } });
+	auto corrected = (*solver)->solve(a, b, constraints);
+	ASSERT_TRUE(corrected) << corrected.error().message;
+	EXPECT_LT(meanEpe(corrected->flowAToB(inner), 70.0f, 0.0f, 0), 1.0);
+	EXPECT_LT(meanEpe(corrected->flowBToA(inner + cv::Point(70, 0)), -70.0f, 0.0f, 0), 1.0);
+}

@@ -42,8 +42,18 @@ struct SolverOptions {
 	MatchingOptions matching;
 	TransletOptions translets;
 	DiffusionOptions diffusion;
-	/// Outer iterations of match -> translets -> merge -> field (ch. 4.2).
-	int outerIterations = 3;
+	/// Outer iterations of match -> translets -> merge -> field (ch. 4.2),
+	/// at the full size.
+	int outerIterations = 2;
+	/// Coarse to fine: the pair is first solved on this many pyramid levels
+	/// (each half the size of the next, none smaller than 2 * pyramidMinSize
+	/// on its shorter side is split again), coarseIterations rounds each;
+	/// each level's field seeds the next level's first matching round.
+	int pyramidLevels = 4;
+	int pyramidMinSize = 48;
+	int coarseIterations = 1;
+	/// Matching search radius (pixels) on a level seeded by a coarser one.
+	float pyramidSearchRadius = 16.0f;
 	/// Photometric verification: each segment takes whichever of its own,
 	/// its neighbours' and the identity transform best explains its pixels
 	/// (mean grey difference, truncated at photometricTruncation grey levels,
@@ -61,8 +71,12 @@ struct SolverOptions {
 	/// Hybrid: per-pixel fusion of the perceptual field with OpenCV DIS by
 	/// photometric cost (colour difference after warping, box window of
 	/// radius fusionRadius); DIS must be better by fusionMargin to win.
+	/// The cost adds fusionConsistencyWeight times the forward-backward
+	/// error (pixels, capped at fusionConsistencyCap).
 	int fusionRadius = 3;
 	float fusionMargin = 0.0f;
+	float fusionConsistencyWeight = 4.0f;
+	float fusionConsistencyCap = 10.0f;
 	/// Hybrid: variational refinement (OpenCV VariationalRefinement).
 	int refinementIterations = 5;
 	float refinementAlpha = 20.0f;

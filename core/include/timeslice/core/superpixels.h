@@ -19,7 +19,7 @@ struct SegmentationOptions {
 	int minSize = 20;
 	/// The segmentation runs on an image downscaled so its longer side is at
 	/// most this many pixels (labels are upsampled back); 0 = full size.
-	int maxWorkingSize = 640;
+	int maxWorkingSize = 480;
 	/// Segments with fewer edglets than this are merged into neighbours.
 	int minEdgletsPerSegment = 4;
 
