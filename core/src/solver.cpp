@@ -380,17 +380,25 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	return diffuseField(dense.flow, from.image, fixed, dense.known, options.diffusion);
 }
 
+/// p + d(p) for every pixel p: the remap() table that samples the target
+/// image along a field.
+cv::Mat targetPositions(const cv::Mat &flow)
+{
+	cv::Mat map(flow.size(), CV_32FC2);
+	for (int y = 0; y < flow.rows; ++y) {
+		const cv::Vec2f *d = flow.ptr<cv::Vec2f>(y);
+		cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
+		for (int x = 0; x < flow.cols; ++x)
+			m[x] = cv::Vec2f(x + d[x][0], y + d[x][1]);
+	}
+	return map;
+}
+
 /// Forward-backward error |d_ab(p) + d_ba(p + d_ab(p))|, pixels (CV_32F);
 /// +infinity where p + d_ab(p) leaves the image.
 cv::Mat consistencyError(const cv::Mat &flowAB, const cv::Mat &flowBA)
 {
-	cv::Mat map(flowAB.size(), CV_32FC2);
-	for (int y = 0; y < flowAB.rows; ++y) {
-		const cv::Vec2f *d = flowAB.ptr<cv::Vec2f>(y);
-		cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
-		for (int x = 0; x < flowAB.cols; ++x)
-			m[x] = cv::Vec2f(x + d[x][0], y + d[x][1]);
-	}
+	const cv::Mat map = targetPositions(flowAB);
 	cv::Mat back;
 	cv::remap(flowBA, back, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
 	          cv::Scalar(std::nanf(""), std::nanf("")));
@@ -439,13 +447,7 @@ cv::Mat disFlow(const cv::Mat &greyA, const cv::Mat &greyB)
 /// the colour channels, averaged over a (2 r + 1)^2 window.
 cv::Mat warpCost(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flow, int radius)
 {
-	cv::Mat map(flow.size(), CV_32FC2);
-	for (int y = 0; y < flow.rows; ++y) {
-		const cv::Vec2f *d = flow.ptr<cv::Vec2f>(y);
-		cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
-		for (int x = 0; x < flow.cols; ++x)
-			m[x] = cv::Vec2f(x + d[x][0], y + d[x][1]);
-	}
+	const cv::Mat map = targetPositions(flow);
 	cv::Mat warped, diff, cost;
 	cv::remap(b, warped, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
 	cv::absdiff(a, warped, diff);
@@ -488,9 +490,10 @@ cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptualAB,
 	return out;
 }
 
-/// Hybrid: the perceptual field refined by OpenCV's variational refinement
-/// (data + gradient constancy, smoothness). Inlier edglets are perceptually
-/// exact already; refinement moves only the pixels in between.
+/// Hybrid: the fused field refined by OpenCV's variational refinement
+/// (brightness and gradient constancy with smoothness, a few fixed-point
+/// iterations at full size). It polishes sub-pixel detail; it moves every
+/// pixel, so motion discontinuities are softened by about its smoothness.
 void refine(const cv::Mat &greyA, const cv::Mat &greyB, cv::Mat &flow, const SolverOptions &options)
 {
 	if (options.refinementIterations <= 0)
@@ -635,13 +638,12 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 	SolveStats &st = stats ? *stats : local;
 	st = {};
 	FieldPair out;
-	const cv::Mat zero = cv::Mat::zeros(a.size(), CV_32FC2);
 
 	try {
 		if (cv::norm(a, b, cv::NORM_INF) == 0) {
 			// Identical images: the exact answer is the zero field.
-			out.flowAToB = zero.clone();
-			out.flowBToA = zero.clone();
+			out.flowAToB = cv::Mat::zeros(a.size(), CV_32FC2);
+			out.flowBToA = cv::Mat::zeros(a.size(), CV_32FC2);
 			out.validA = cv::Mat(a.size(), CV_8U, cv::Scalar(255));
 			out.validB = out.validA.clone();
 			report(progress, "done", 1.0);
@@ -668,11 +670,20 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 					return cancelled();
 				const cv::Mat denseAB = disFlow(greyA, greyB);
 				const cv::Mat denseBA = disFlow(greyB, greyA);
-				cv::Mat fusedAB = fuse(a, b, out.flowAToB, out.flowBToA, denseAB,
-				                       denseBA, options_);
-				out.flowBToA = fuse(b, a, out.flowBToA, out.flowAToB, denseBA,
-				                    denseAB, options_);
-				out.flowAToB = std::move(fusedAB);
+				// Where dense flow is consistent almost nowhere (wide
+				// baselines), its per-pixel wins are coincidences of
+				// colour: it is not used at all.
+				const double denseConsistent =
+				        cv::countNonZero(consistency(
+				                denseAB, denseBA, options_.consistencyTolerance)) /
+				        static_cast<double>(a.total());
+				if (denseConsistent >= options_.fusionMinConsistentFraction) {
+					cv::Mat fusedAB = fuse(a, b, out.flowAToB, out.flowBToA,
+					                       denseAB, denseBA, options_);
+					out.flowBToA = fuse(b, a, out.flowBToA, out.flowAToB,
+					                    denseBA, denseAB, options_);
+					out.flowAToB = std::move(fusedAB);
+				}
 				if (!report(progress, "variational refinement", 0.9))
 					return cancelled();
 				refine(greyA, greyB, out.flowAToB, options_);

@@ -40,6 +40,7 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 		{ "fusionMargin", &o.fusionMargin },
 		{ "fusionConsistencyWeight", &o.fusionConsistencyWeight },
 		{ "fusionConsistencyCap", &o.fusionConsistencyCap },
+		{ "fusionMinConsistentFraction", &o.fusionMinConsistentFraction },
 		{ "refinementIterations", &o.refinementIterations },
 		{ "refinementAlpha", &o.refinementAlpha },
 		{ "refinementDelta", &o.refinementDelta },

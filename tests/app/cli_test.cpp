@@ -42,15 +42,12 @@ CliRun runTimeslice(const std::string &args)
 	return run;
 }
 
-class Cli : public ::testing::Test
+class Cli : public timeslice::test::ScratchDirTest
 {
 protected:
 	void SetUp() override
 	{
-		dir_ = fs::temp_directory_path() /
-		       ("timeslice-cli-" + std::to_string(::getpid()) + "-" +
-		        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-		fs::create_directories(dir_);
+		ScratchDirTest::SetUp();
 		a_ = path("a.png");
 		b_ = path("b.png");
 		const cv::Mat a = timeslice::test::texturedImage(cv::Size(96, 72), 5);
@@ -58,8 +55,6 @@ protected:
 		cv::imwrite(b_, timeslice::test::sampleAlong(
 		                        a, timeslice::test::constantField(a.size(), -2.0f, 1.0f)));
 	}
-	void TearDown() override { fs::remove_all(dir_); }
-
 	std::string path(const std::string &name) const { return (dir_ / name).string(); }
 
 	/// A failing run: non-zero exit, the message names \p culprit, no output.
@@ -72,7 +67,6 @@ protected:
 		EXPECT_FALSE(fs::exists(output)) << output << " was left behind";
 	}
 
-	fs::path dir_;
 	std::string a_, b_;
 };
 

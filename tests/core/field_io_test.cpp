@@ -29,28 +29,8 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-class FieldIoTest : public ::testing::Test
+class FieldIoTest : public timeslice::test::ScratchDirTest
 {
-protected:
-	void SetUp() override
-	{
-		const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
-		dir_ = fs::temp_directory_path() /
-		       ("timeslice_field_io_" + std::to_string(::getpid()) + "_" + info->name());
-		fs::remove_all(dir_);
-		fs::create_directories(dir_);
-	}
-	void TearDown() override { fs::remove_all(dir_); }
-
-	std::vector<std::string> listing() const
-	{
-		std::vector<std::string> names;
-		for (const auto &entry : fs::directory_iterator(dir_))
-			names.push_back(entry.path().filename().string());
-		return names;
-	}
-
-	fs::path dir_;
 };
 
 /// A field with varied values, -0.0, large finite values and NaN pixels.

@@ -24,28 +24,8 @@ using timeslice::core::writeImage;
 namespace {
 
 /// A fresh, empty folder per test, removed afterwards.
-class ImageIoTest : public ::testing::Test
+class ImageIoTest : public timeslice::test::ScratchDirTest
 {
-protected:
-	void SetUp() override
-	{
-		const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
-		dir_ = fs::temp_directory_path() /
-		       ("timeslice_image_io_" + std::to_string(::getpid()) + "_" + info->name());
-		fs::remove_all(dir_);
-		fs::create_directories(dir_);
-	}
-	void TearDown() override { fs::remove_all(dir_); }
-
-	std::vector<std::string> listing() const
-	{
-		std::vector<std::string> names;
-		for (const auto &entry : fs::directory_iterator(dir_))
-			names.push_back(entry.path().filename().string());
-		return names;
-	}
-
-	fs::path dir_;
 };
 
 void writeBytes(const fs::path &path, const std::string &bytes)

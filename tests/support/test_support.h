@@ -8,6 +8,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -73,5 +77,33 @@ inline cv::Mat constantField(cv::Size size, float u, float v)
 {
 	return cv::Mat(size, CV_32FC2, cv::Scalar(u, v));
 }
+
+/// A test fixture with a fresh, empty scratch folder per test (named after
+/// the suite, the test and the process), removed afterwards.
+class ScratchDirTest : public ::testing::Test
+{
+protected:
+	void SetUp() override
+	{
+		const auto *info = ::testing::UnitTest::GetInstance()->current_test_info();
+		dir_ = std::filesystem::temp_directory_path() /
+		       ("timeslice_" + std::string(info->test_suite_name()) + "_" +
+		        std::to_string(::getpid()) + "_" + info->name());
+		std::filesystem::remove_all(dir_);
+		std::filesystem::create_directories(dir_);
+	}
+	void TearDown() override { std::filesystem::remove_all(dir_); }
+
+	/// Names of the files now in the scratch folder.
+	std::vector<std::string> listing() const
+	{
+		std::vector<std::string> names;
+		for (const auto &entry : std::filesystem::directory_iterator(dir_))
+			names.push_back(entry.path().filename().string());
+		return names;
+	}
+
+	std::filesystem::path dir_;
+};
 
 } // namespace timeslice::test

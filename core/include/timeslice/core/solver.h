@@ -51,7 +51,7 @@ struct SolverOptions {
 	/// each level's field seeds the next level's first matching round.
 	int pyramidLevels = 4;
 	int pyramidMinSize = 48;
-	int coarseIterations = 1;
+	int coarseIterations = 2;
 	/// Matching search radius (pixels) on a level seeded by a coarser one.
 	float pyramidSearchRadius = 16.0f;
 	/// Photometric verification: each segment takes whichever of its own,
@@ -77,6 +77,10 @@ struct SolverOptions {
 	float fusionMargin = 0.0f;
 	float fusionConsistencyWeight = 4.0f;
 	float fusionConsistencyCap = 10.0f;
+	/// Dense flow takes part only if at least this fraction of its pixels
+	/// is consistent both ways: below it, dense flow has broken (wide
+	/// baselines) and its per-pixel wins are coincidences of colour.
+	float fusionMinConsistentFraction = 0.1f;
 	/// Hybrid: variational refinement (OpenCV VariationalRefinement).
 	int refinementIterations = 5;
 	float refinementAlpha = 20.0f;
