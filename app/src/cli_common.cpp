@@ -22,7 +22,8 @@ void addSolveOptions(CLI::App &cmd, SolveArgs &args)
 	        ->check(CLI::ExistingFile);
 	cmd.add_option("--opt", args.set,
 	               "Override one solver option, name=value (repeatable), e.g. --opt "
-	               "matching.occlusionCost=0.4; --opt help lists every option and its default");
+	               "matching.occlusionCost=0.4; `timeslice options` lists every option and its "
+	               "default");
 	cmd.add_option("--threads", args.threads,
 	               "Worker threads (0 = all cores); output is the "
 	               "same for any count")

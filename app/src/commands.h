@@ -20,5 +20,6 @@ struct Command {
 Command addFieldCommand(CLI::App &app);
 Command addInterpolateCommand(CLI::App &app);
 Command addEvalCommand(CLI::App &app);
+Command addOptionsCommand(CLI::App &app);
 
 } // namespace timeslice::app

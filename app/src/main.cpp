@@ -25,6 +25,7 @@ int main(int argc, char **argv)
 	commands.push_back(timeslice::app::addFieldCommand(app));
 	commands.push_back(timeslice::app::addInterpolateCommand(app));
 	commands.push_back(timeslice::app::addEvalCommand(app));
+	commands.push_back(timeslice::app::addOptionsCommand(app));
 
 	try {
 		app.parse(argc, argv);

@@ -82,6 +82,23 @@ TEST_F(Cli, HelpTeachesEveryCommand)
 	EXPECT_NE(runTimeslice("field --help").output.find("--preset"), std::string::npos);
 }
 
+TEST_F(Cli, OptionsAreListedAndSettable)
+{
+	const CliRun list = runTimeslice("options --preset perceptual");
+	EXPECT_EQ(list.exitCode, 0) << list.output;
+	EXPECT_NE(list.output.find("matching.occlusionCost = "), std::string::npos) << list.output;
+	const std::string out = path("o.flo");
+	const CliRun ok = runTimeslice("field " + a_ + " " + b_ + " -o " + out +
+	                               " -q --preset perceptual --opt outerIterations=1");
+	EXPECT_EQ(ok.exitCode, 0) << ok.output;
+	EXPECT_TRUE(fs::exists(out));
+	expectFailure("field " + a_ + " " + b_ + " -o " + path("p.flo") + " --opt nosuch=1",
+	              "nosuch", path("p.flo"));
+	expectFailure("field " + a_ + " " + b_ + " -o " + path("p.flo") +
+	                      " --opt outerIterations=x",
+	              "outerIterations", path("p.flo"));
+}
+
 TEST_F(Cli, FieldWritesAFieldFile)
 {
 	const std::string out = path("ab.flo");

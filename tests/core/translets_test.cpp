@@ -463,6 +463,7 @@ TEST(Translets, CollinearInliersAreInvalid)
 		seg.edgletsOfSegment[0].push_back(i);
 	const std::vector<bool> matched(a.size(), true);
 	TransletOptions options;
+	options.minInlierSpread = 0.75;
 	auto line = estimateTranslets(seg, a, b, matched, options);
 	ASSERT_TRUE(line);
 	EXPECT_FALSE(line->translets[0].valid);

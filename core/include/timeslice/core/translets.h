@@ -37,8 +37,11 @@ struct TransletOptions {
 	double maxScaleChange = 2.0;
 	/// Inliers must spread at least this far (pixels, standard deviation
 	/// across their principal direction): inliers on one straight edge leave
-	/// the motion along it undetermined.
-	double minInlierSpread = 0.75;
+	/// the motion along it undetermined (the aperture problem). Off by
+	/// default: on real footage the solver's photometric verification and
+	/// the pyramid catch these cases, and the check discards more good
+	/// translets than bad (measured on Middlebury and the temple ring).
+	double minInlierSpread = 0.0;
 	/// Merging: neighbours whose transforms differ by less than this (mean
 	/// displacement difference over the union of both supports, pixels) are
 	/// merged greedily, most similar first. Lowered per outer iteration by
