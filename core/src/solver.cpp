@@ -84,6 +84,18 @@ Validation SolverOptions::validate()
 		own.message += "photometricStride must be in [1, 16], photometricTruncation > 0, "
 		               "photometricMargin >= 0; ";
 	}
+	if (!(photometricAdopt >= 0.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "photometricAdopt must be >= 0; ";
+	}
+	if (fusionRadius < 0 || fusionRadius > 32 || !std::isfinite(fusionMargin) ||
+	    !(fusionConsistencyWeight >= 0.0f) || !(fusionConsistencyCap > 0.0f) ||
+	    !(fusionMinConsistentFraction >= 0.0f && fusionMinConsistentFraction <= 1.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "fusionRadius must be in [0, 32], fusionMargin finite, "
+		               "fusionConsistencyWeight >= 0, fusionConsistencyCap > 0, "
+		               "fusionMinConsistentFraction in [0, 1]; ";
+	}
 	if (!(consistencyTolerance > 0.0f)) {
 		own.validity = Validity::Invalid;
 		own.message += "consistencyTolerance must be > 0; ";

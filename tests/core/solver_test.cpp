@@ -54,6 +54,32 @@ TEST(Solver, InvalidOptionsAreRejected)
 	auto solver = core::CorrespondenceSolver::create(options);
 	ASSERT_FALSE(solver.has_value());
 	EXPECT_NE(solver.error().message.find("outerIterations"), std::string::npos);
+
+	options = core::SolverOptions();
+	options.fusionMinConsistentFraction = 2.0f;
+	EXPECT_FALSE(core::CorrespondenceSolver::create(options).has_value());
+	options = core::SolverOptions();
+	options.matching.searchRadius = -1.0f;
+	solver = core::CorrespondenceSolver::create(options);
+	ASSERT_FALSE(solver.has_value());
+	EXPECT_NE(solver.error().message.find("matching"), std::string::npos);
+}
+
+TEST(Solver, NamedOptionsCanBeSetAndListed)
+{
+	core::SolverOptions options;
+	ASSERT_TRUE(core::setSolverOption(options, "matching.occlusionCost=0.25"));
+	ASSERT_TRUE(core::setSolverOption(options, "translets.model=perspective"));
+	ASSERT_TRUE(core::setSolverOption(options, "shapeContext.oriented=true"));
+	EXPECT_DOUBLE_EQ(options.matching.occlusionCost, 0.25);
+	EXPECT_EQ(options.translets.model, core::TransformModel::Perspective);
+	EXPECT_TRUE(options.shapeContext.oriented);
+	EXPECT_FALSE(core::setSolverOption(options, "matching.occlusionCost=abc"));
+	EXPECT_FALSE(core::setSolverOption(options, "nosuch=1"));
+	EXPECT_FALSE(core::setSolverOption(options, "outerIterations"));
+	const std::string listing = core::describeSolverOptions(options);
+	EXPECT_NE(listing.find("matching.occlusionCost = 0.25"), std::string::npos) << listing;
+	EXPECT_NE(listing.find("translets.model = perspective"), std::string::npos);
 }
 
 class SolverPresets : public ::testing::TestWithParam<core::Preset>
