@@ -89,6 +89,27 @@ core::Result<std::pair<cv::Mat, cv::Mat>> readPair(const std::filesystem::path &
 	return std::make_pair(std::move(*imageA), std::move(*imageB));
 }
 
+core::Result<SolvedPair> solvePair(const std::filesystem::path &a, const std::filesystem::path &b,
+                                   const SolveArgs &args, const std::string &progressPrefix)
+{
+	applyThreads(args.threads);
+	auto setup = makeSolver(args);
+	if (!setup)
+		return std::unexpected(setup.error());
+	auto images = readPair(a, b);
+	if (!images)
+		return std::unexpected(images.error());
+	SolvedPair out;
+	out.a = std::move(images->first);
+	out.b = std::move(images->second);
+	auto fields = setup->solver->solve(out.a, out.b, setup->constraints,
+	                                   stderrProgress(args.quiet, progressPrefix), &out.stats);
+	if (!fields)
+		return std::unexpected(fields.error());
+	out.fields = std::move(*fields);
+	return out;
+}
+
 core::ProgressCallback stderrProgress(bool quiet, std::string prefix)
 {
 	if (quiet)

@@ -46,6 +46,18 @@ core::Result<SolverSetup> makeSolver(const SolveArgs &args);
 core::Result<std::pair<cv::Mat, cv::Mat>> readPair(const std::filesystem::path &a,
                                                    const std::filesystem::path &b);
 
+/// Two images read and checked, and the fields solved between them.
+struct SolvedPair {
+	cv::Mat a, b;
+	core::FieldPair fields;
+	core::SolveStats stats;
+};
+
+/// Applies --threads, builds the solver, reads \p a and \p b and solves
+/// them, with progress on stderr prefixed by \p progressPrefix.
+core::Result<SolvedPair> solvePair(const std::filesystem::path &a, const std::filesystem::path &b,
+                                   const SolveArgs &args, const std::string &progressPrefix = {});
+
 /// A progress callback printing "stage ... NN%" on stderr (nothing when quiet).
 core::ProgressCallback stderrProgress(bool quiet, std::string prefix = {});
 

@@ -30,34 +30,26 @@ int runField(const FieldArgs &args)
 		if (!p->empty() && !fieldExtension(*p))
 			return fail(p->string() + ": field files must end in .flo or .exr");
 
-	applyThreads(args.solve.threads);
-	auto setup = makeSolver(args.solve);
-	if (!setup)
-		return fail(setup.error());
-	auto images = readPair(args.a, args.b);
-	if (!images)
-		return fail(images.error());
-
-	core::SolveStats stats;
-	auto fields = setup->solver->solve(images->first, images->second, setup->constraints,
-	                                   stderrProgress(args.solve.quiet), &stats);
-	if (!fields)
-		return fail(fields.error());
+	auto solved = solvePair(args.a, args.b, args.solve);
+	if (!solved)
+		return fail(solved.error());
+	const core::FieldPair &fields = solved->fields;
+	const core::SolveStats &stats = solved->stats;
 
 	// Invalid (occluded / inconsistent) pixels stay in the field as the
 	// solver's best guess; the mask tells which they are.
-	if (auto ok = core::writeField(args.output, fields->flowAToB); !ok)
+	if (auto ok = core::writeField(args.output, fields.flowAToB); !ok)
 		return fail(ok.error());
 	if (!args.backward.empty())
-		if (auto ok = core::writeField(args.backward, fields->flowBToA); !ok)
+		if (auto ok = core::writeField(args.backward, fields.flowBToA); !ok)
 			return fail(ok.error());
 	if (!args.visualize.empty())
-		if (auto ok = core::writeImage(args.visualize,
-		                               core::visualizeField(fields->flowAToB));
+		if (auto ok =
+		            core::writeImage(args.visualize, core::visualizeField(fields.flowAToB));
 		    !ok)
 			return fail(ok.error());
 	if (!args.mask.empty())
-		if (auto ok = core::writeImage(args.mask, fields->validA); !ok)
+		if (auto ok = core::writeImage(args.mask, fields.validA); !ok)
 			return fail(ok.error());
 	if (!args.solve.quiet)
 		std::fprintf(

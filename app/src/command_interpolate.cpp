@@ -30,24 +30,16 @@ int runInterpolate(const InterpolateArgs &args)
 		            ": output needs an image extension (.png, .tif, .exr, .jpg), or use "
 		            "--frames N with a folder");
 
-	applyThreads(args.solve.threads);
-	auto setup = makeSolver(args.solve);
-	if (!setup)
-		return fail(setup.error());
-	auto images = readPair(args.a, args.b);
-	if (!images)
-		return fail(images.error());
-
-	auto fields = setup->solver->solve(images->first, images->second, setup->constraints,
-	                                   stderrProgress(args.solve.quiet, "solve: "));
-	if (!fields)
-		return fail(fields.error());
+	auto solved = solvePair(args.a, args.b, args.solve, "solve: ");
+	if (!solved)
+		return fail(solved.error());
+	const core::FieldPair &fields = solved->fields;
 
 	effects::RenderOptions render;
 	render.feather = !args.noFeather;
 	auto renderAt = [&](double t) {
-		return effects::interpolatePair(images->first, images->second, fields->flowAToB,
-		                                fields->flowBToA, fields->validA, fields->validB,
+		return effects::interpolatePair(solved->a, solved->b, fields.flowAToB,
+		                                fields.flowBToA, fields.validA, fields.validB,
 		                                static_cast<float>(t), render);
 	};
 
