@@ -23,7 +23,7 @@ namespace timeslice::core {
 /// \brief Solver presets.
 enum class Preset {
 	Perceptual, ///< The seed paper's chapter 4 as written.
-	Hybrid, ///< Perceptual, then a dense variational refinement.
+	Hybrid, ///< Perceptual fused with dense flow, then variational refinement.
 	Flow, ///< OpenCV DIS optical flow: baseline and fallback.
 };
 
@@ -63,8 +63,8 @@ struct SolverOptions {
 	int photometricStride = 2;
 	float photometricTruncation = 30.0f;
 	float photometricMargin = 0.5f;
-	/// A segment with no valid transform of its own adopts a neighbour's or
-	/// the identity only below this mean grey difference.
+	/// A segment with no valid transform of its own adopts a neighbour's
+	/// only below this mean grey difference (else diffusion fills it).
 	float photometricAdopt = 6.0f;
 	/// Forward-backward consistency tolerance for the validity mask, pixels.
 	float consistencyTolerance = 1.5f;
