@@ -474,21 +474,22 @@ cv::Mat warpCost(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flow, int ra
 /// images at least as well as the dense flow (within \p margin), the dense
 /// flow elsewhere. Perceptual motion wins large displacements and wide
 /// baselines, where dense flow breaks; dense flow wins fine non-rigid detail.
+/// \p perceptualError and \p denseError are the fields' consistencyError().
 cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptualAB,
-             const cv::Mat &perceptualBA, const cv::Mat &denseAB, const cv::Mat &denseBA,
+             const cv::Mat &perceptualError, const cv::Mat &denseAB, const cv::Mat &denseError,
              const SolverOptions &options)
 {
 	// Photometric cost plus the forward-backward error (capped): a field
 	// that explains the colours but not the way back is overfitting.
-	auto cost = [&](const cv::Mat &ab, const cv::Mat &ba) {
-		cv::Mat e = cv::min(consistencyError(ab, ba), options.fusionConsistencyCap);
+	auto cost = [&](const cv::Mat &ab, const cv::Mat &error) {
+		cv::Mat e = cv::min(error, options.fusionConsistencyCap);
 		cv::blur(e, e, cv::Size(2 * options.fusionRadius + 1, 2 * options.fusionRadius + 1),
 		         cv::Point(-1, -1), cv::BORDER_REPLICATE);
 		return warpCost(a, b, ab, options.fusionRadius) +
 		       options.fusionConsistencyWeight * e;
 	};
-	const cv::Mat costP = cost(perceptualAB, perceptualBA);
-	const cv::Mat costD = cost(denseAB, denseBA);
+	const cv::Mat costP = cost(perceptualAB, perceptualError);
+	const cv::Mat costD = cost(denseAB, denseError);
 	cv::Mat out = perceptualAB.clone();
 	for (int y = 0; y < out.rows; ++y) {
 		const float *cp = costP.ptr<float>(y);
@@ -685,15 +686,23 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 				// Where dense flow is consistent almost nowhere (wide
 				// baselines), its per-pixel wins are coincidences of
 				// colour: it is not used at all.
+				const cv::Mat denseErrorAB = consistencyError(denseAB, denseBA);
 				const double denseConsistent =
-				        cv::countNonZero(consistency(
-				                denseAB, denseBA, options_.consistencyTolerance)) /
+				        cv::countNonZero(denseErrorAB <
+				                         options_.consistencyTolerance) /
 				        static_cast<double>(a.total());
 				if (denseConsistent >= options_.fusionMinConsistentFraction) {
-					cv::Mat fusedAB = fuse(a, b, out.flowAToB, out.flowBToA,
-					                       denseAB, denseBA, options_);
-					out.flowBToA = fuse(b, a, out.flowBToA, out.flowAToB,
-					                    denseBA, denseAB, options_);
+					const cv::Mat denseErrorBA =
+					        consistencyError(denseBA, denseAB);
+					const cv::Mat perceptualErrorAB =
+					        consistencyError(out.flowAToB, out.flowBToA);
+					const cv::Mat perceptualErrorBA =
+					        consistencyError(out.flowBToA, out.flowAToB);
+					cv::Mat fusedAB =
+					        fuse(a, b, out.flowAToB, perceptualErrorAB, denseAB,
+					             denseErrorAB, options_);
+					out.flowBToA = fuse(b, a, out.flowBToA, perceptualErrorBA,
+					                    denseBA, denseErrorBA, options_);
 					out.flowAToB = std::move(fusedAB);
 				}
 				if (!report(progress, "variational refinement", 0.9))
