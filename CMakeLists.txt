@@ -24,6 +24,10 @@ find_package(OpenImageIO REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
+# The GL renderer: libOpenGL (GLVND) for the core-profile entry points, EGL for
+# headless contexts (Mesa llvmpipe without a GPU).
+set(OpenGL_GL_PREFERENCE GLVND)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 
 # OpenCV 4.6's CMake config exports plain include directories; mark them as
 # system headers so their -Wdeprecated-enum-enum-conversion warnings under

@@ -14,6 +14,8 @@ packages=(
 	libopenimageio-dev openimageio-tools
 	libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
 	ffmpeg
+	libegl-dev libgl-dev libgl1-mesa-dri
+	libglfw3-dev xvfb xauth
 )
 
 missing=()

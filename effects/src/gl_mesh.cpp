@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "gl_mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+namespace timeslice::effects {
+namespace {
+
+/// The padded vertex grid of one image and what the block test reads.
+class VertexGrid
+{
+public:
+	VertexGrid(int width, int height, std::span<const cv::Mat> fields)
+	    : width_(width), height_(height), cols_(width + 2), fields_(fields)
+	{}
+
+	int cols() const { return cols_; }
+	int rows() const { return height_ + 2; }
+	uint32_t index(int vx, int vy) const
+	{
+		return uint32_t(vy) * uint32_t(cols_) + uint32_t(vx);
+	}
+
+	cv::Vec2f field(std::size_t k, int vx, int vy) const
+	{
+		return fields_[k].at<cv::Vec2f>(std::clamp(vy - 1, 0, height_ - 1),
+		                                std::clamp(vx - 1, 0, width_ - 1));
+	}
+	std::size_t fieldCount() const { return fields_.size(); }
+
+private:
+	int width_, height_, cols_;
+	std::span<const cv::Mat> fields_;
+};
+
+/// Interpolation of a value over the fan of four triangles from the centre
+/// vertex (h, h) of a block [0, 2h]^2 to its corners, at local vertex (i, j).
+/// Each triangle is (corner a, corner b, centre); the value is linear in it.
+cv::Vec2f fanValue(int i, int j, int h, const cv::Vec2f corner[4], const cv::Vec2f &centre)
+{
+	// corner: 0 = (0, 0), 1 = (2h, 0), 2 = (2h, 2h), 3 = (0, 2h).
+	const int rx = i - h, ry = j - h;
+	if (rx == 0 && ry == 0)
+		return centre;
+	int a, b;
+	if (-ry >= std::abs(rx)) {
+		a = 0, b = 1; // top
+	} else if (rx >= std::abs(ry)) {
+		a = 1, b = 2; // right
+	} else if (ry >= std::abs(rx)) {
+		a = 2, b = 3; // bottom
+	} else {
+		a = 3, b = 0; // left
+	}
+	static const int cx[4] = { 0, 2, 2, 0 };
+	static const int cy[4] = { 0, 0, 2, 2 };
+	// p - m = la (A - m) + lb (B - m), solved by Cramer's rule.
+	const double ax = (cx[a] - 1) * h, ay = (cy[a] - 1) * h;
+	const double bx = (cx[b] - 1) * h, by = (cy[b] - 1) * h;
+	const double det = ax * by - ay * bx;
+	const double la = (rx * by - ry * bx) / det;
+	const double lb = (ax * ry - ay * rx) / det;
+	const double lm = 1.0 - la - lb;
+	return cv::Vec2f(float(la * corner[a][0] + lb * corner[b][0] + lm * centre[0]),
+	                 float(la * corner[a][1] + lb * corner[b][1] + lm * centre[1]));
+}
+
+/// Whether the block with top-left vertex (x0, y0) and size b may be a fan.
+bool blockIsAffine(const VertexGrid &grid, int x0, int y0, int b, float tolerance)
+{
+	const int h = b / 2;
+	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
+		const cv::Vec2f corner[4] = { grid.field(k, x0, y0), grid.field(k, x0 + b, y0),
+			                      grid.field(k, x0 + b, y0 + b),
+			                      grid.field(k, x0, y0 + b) };
+		const cv::Vec2f centre = grid.field(k, x0 + h, y0 + h);
+		for (int j = 0; j <= b; ++j)
+			for (int i = 0; i <= b; ++i) {
+				const cv::Vec2f d = grid.field(k, x0 + i, y0 + j) -
+				                    fanValue(i, j, h, corner, centre);
+				if (!(std::abs(d[0]) <= tolerance && std::abs(d[1]) <= tolerance))
+					return false;
+			}
+	}
+	return true;
+}
+
+void addQuad(const VertexGrid &grid, int qx, int qy, std::vector<uint32_t> &out)
+{
+	const uint32_t v00 = grid.index(qx, qy), v10 = v00 + 1;
+	const uint32_t v01 = grid.index(qx, qy + 1), v11 = v01 + 1;
+	out.insert(out.end(), { v00, v10, v11, v00, v11, v01 });
+}
+
+} // namespace
+
+std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> fields,
+                                  float tolerance, int blockSize)
+{
+	const VertexGrid grid(width, height, fields);
+	const int quadCols = grid.cols() - 1;
+	const int quadRows = grid.rows() - 1;
+	std::vector<uint32_t> out;
+	if (!(tolerance > 0.0f) || blockSize < 2 || blockSize % 2 != 0) {
+		out.reserve(std::size_t(quadCols) * quadRows * 6);
+		for (int qy = 0; qy < quadRows; ++qy)
+			for (int qx = 0; qx < quadCols; ++qx)
+				addQuad(grid, qx, qy, out);
+		return out;
+	}
+
+	// Blocks tile the quads between image pixels, from pixel (0, 0) on; the
+	// ring of quads around the image (whose outer vertices repeat the border
+	// pixels, so are never affine with the inside) and the margin left over
+	// right and below are drawn per pixel.
+	const int b = blockSize;
+	const int blockCols = (quadCols - 2) / b;
+	const int blockRows = (quadRows - 2) / b;
+	std::vector<uint8_t> affine(std::size_t(std::max(blockCols, 0)) * std::max(blockRows, 0));
+	cv::parallel_for_(cv::Range(0, std::max(blockRows, 0)), [&](const cv::Range &range) {
+		for (int by = range.start; by < range.end; ++by)
+			for (int bx = 0; bx < blockCols; ++bx)
+				affine[std::size_t(by) * blockCols + bx] =
+				        blockIsAffine(grid, 1 + bx * b, 1 + by * b, b, tolerance);
+	});
+	// Beyond a block's side lie finer triangles (a fine block, the margin or
+	// the ring): the fan's side then takes every vertex on it.
+	auto fineBeyond = [&](int bx, int by) {
+		if (bx < 0 || by < 0 || bx >= blockCols || by >= blockRows)
+			return true;
+		return !affine[std::size_t(by) * blockCols + bx];
+	};
+	auto quadRow = [&](int qy, int qx0, int qx1) {
+		for (int qx = qx0; qx < qx1; ++qx)
+			addQuad(grid, qx, qy, out);
+	};
+
+	out.reserve(std::size_t(quadCols) * quadRows); // a guess: mostly fans
+	quadRow(0, 0, quadCols);
+	std::vector<uint32_t> boundary;
+	for (int by = 0; by < blockRows; ++by) {
+		const int y0 = 1 + by * b;
+		for (int qy = y0; qy < y0 + b; ++qy)
+			quadRow(qy, 0, 1);
+		for (int bx = 0; bx < blockCols; ++bx) {
+			const int x0 = 1 + bx * b;
+			if (!affine[std::size_t(by) * blockCols + bx]) {
+				for (int qy = y0; qy < y0 + b; ++qy)
+					quadRow(qy, x0, x0 + b);
+				continue;
+			}
+			// Boundary loop: top left to right, right top to bottom,
+			// bottom right to left, left bottom to top.
+			boundary.clear();
+			const int stepTop = fineBeyond(bx, by - 1) ? 1 : b;
+			const int stepRight = fineBeyond(bx + 1, by) ? 1 : b;
+			const int stepBottom = fineBeyond(bx, by + 1) ? 1 : b;
+			const int stepLeft = fineBeyond(bx - 1, by) ? 1 : b;
+			for (int i = 0; i < b; i += stepTop)
+				boundary.push_back(grid.index(x0 + i, y0));
+			for (int j = 0; j < b; j += stepRight)
+				boundary.push_back(grid.index(x0 + b, y0 + j));
+			for (int i = b; i > 0; i -= stepBottom)
+				boundary.push_back(grid.index(x0 + i, y0 + b));
+			for (int j = b; j > 0; j -= stepLeft)
+				boundary.push_back(grid.index(x0, y0 + j));
+			const uint32_t centre = grid.index(x0 + b / 2, y0 + b / 2);
+			for (std::size_t k = 0; k < boundary.size(); ++k)
+				out.insert(out.end(), { centre, boundary[k],
+				                        boundary[(k + 1) % boundary.size()] });
+		}
+		for (int qy = y0; qy < y0 + b; ++qy)
+			quadRow(qy, 1 + blockCols * b, quadCols);
+	}
+	for (int qy = 1 + std::max(blockRows, 0) * b; qy < quadRows; ++qy)
+		quadRow(qy, 0, quadCols);
+	return out;
+}
+
+} // namespace timeslice::effects

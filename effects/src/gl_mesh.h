@@ -1,0 +1,39 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The triangle list the GL renderer draws for one image: the per-pixel mesh
+// of cpu_renderer.cpp, optionally simplified where the motion is affine.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace timeslice::effects {
+
+/// \brief Vertex indices (three per triangle, in drawing order) into the
+/// padded (W + 2) x (H + 2) vertex grid of a W x H image: index
+/// vy * (W + 2) + vx is image pixel (vx - 1, vy - 1), clamped to the image.
+///
+/// With \p tolerance 0 this is exactly the reference mesh: every quad split
+/// along its v00-v11 diagonal, T0 = (v00, v10, v11) before T1 = (v00, v11,
+/// v01), quads row-major. With \p tolerance > 0 the quad grid is cut into
+/// blocks of \p blockSize x \p blockSize quads; a block where every field in
+/// \p fields, at every vertex, differs from its interpolation over a fan of
+/// triangles from the block's centre vertex to its corners by at most
+/// \p tolerance pixels (in u and in v) is drawn as that fan: the renderer
+/// takes every other attribute per pixel (mesh.frag), so only the source
+/// points move, by at most about the tolerance. A fan's edge next to finer triangles includes every
+/// vertex on it, so the mesh stays watertight (every edge is shared by
+/// exactly two triangles or lies on the outer border) and the top-left rule
+/// still covers each pixel centre once.
+/// \param[in] fields CV_32FC2 of size W x H, finite; the layer's motion is a
+///            combination of these with weights summing to at most 1, so the
+///            bound holds for it too.
+/// \param[in] blockSize Even, >= 2.
+std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> fields,
+                                  float tolerance, int blockSize);
+
+} // namespace timeslice::effects

@@ -1,0 +1,774 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/effects/gl_renderer.h"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <new>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include <GL/glcorearb.h>
+#include <opencv2/imgproc.hpp>
+
+#include "gl_mesh.h"
+#include "shader_sources.h"
+
+/*
+ * GPU implementation of the rules at the top of cpu_renderer.cpp. Each
+ * field is uploaded as (u, v, div, confidence) texels: the divergence is
+ * linear in the field, so a layer's div(D) for D = sum_k s_k f_k is the same
+ * sum, and the connectedness needs no pass of its own. Per drawn layer
+ * (weight > 0), in layer order:
+ *
+ *   1. mesh.vert + mesh.frag: the layer's triangle list (gl_mesh.cpp) over
+ *      the padded vertex grid. Each fragment interpolates its attributes
+ *      from the three vertices of the per-pixel triangle its source point
+ *      lies in, writes the depth (faster in front) for a GL_GREATER test on a
+ *      float depth buffer cleared to 0, and outputs the winning colour and
+ *      connectedness, and its warped motion with a covered flag (two RGBA32F
+ *      targets).
+ *   2. accumulate.frag with additive float blending: sum w c I, sum w c, and
+ *      the feathering mark (R8).
+ *
+ * Then resolve.frag normalises, falls back to the un-warped blend, feathers
+ * and rounds into the RGBA8 output. Images are integer textures (GL_RGB8UI)
+ * filtered by hand, so colours are the same floats as on the CPU. NaN never
+ * reaches the GPU: pairInput() turns it into zero motion with zero
+ * confidence first, which is what the CPU reference does with it, and
+ * BlendInput::check() and renderLayers() reject it.
+ */
+
+namespace timeslice::effects {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double millisecondsSince(Clock::time_point start)
+{
+	return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+/// Move-only owner of one GL object name.
+template <void (*Delete)(GLuint)> class GlObject
+{
+public:
+	GlObject() = default;
+	explicit GlObject(GLuint name) : name_(name) {}
+	GlObject(GlObject &&other) noexcept : name_(std::exchange(other.name_, 0)) {}
+	GlObject &operator=(GlObject &&other) noexcept
+	{
+		if (this != &other) {
+			reset();
+			name_ = std::exchange(other.name_, 0);
+		}
+		return *this;
+	}
+	~GlObject() { reset(); }
+	GlObject(const GlObject &) = delete;
+	GlObject &operator=(const GlObject &) = delete;
+
+	GLuint get() const { return name_; }
+	void reset()
+	{
+		if (name_)
+			Delete(name_);
+		name_ = 0;
+	}
+
+private:
+	GLuint name_ = 0;
+};
+
+void deleteTexture(GLuint n)
+{
+	glDeleteTextures(1, &n);
+}
+void deleteBuffer(GLuint n)
+{
+	glDeleteBuffers(1, &n);
+}
+void deleteFramebuffer(GLuint n)
+{
+	glDeleteFramebuffers(1, &n);
+}
+void deleteRenderbuffer(GLuint n)
+{
+	glDeleteRenderbuffers(1, &n);
+}
+void deleteVertexArray(GLuint n)
+{
+	glDeleteVertexArrays(1, &n);
+}
+void deleteProgram(GLuint n)
+{
+	glDeleteProgram(n);
+}
+void deleteShader(GLuint n)
+{
+	glDeleteShader(n);
+}
+
+using Texture = GlObject<deleteTexture>;
+using Buffer = GlObject<deleteBuffer>;
+using Framebuffer = GlObject<deleteFramebuffer>;
+using Renderbuffer = GlObject<deleteRenderbuffer>;
+using VertexArray = GlObject<deleteVertexArray>;
+using Program = GlObject<deleteProgram>;
+using Shader = GlObject<deleteShader>;
+
+std::unexpected<core::Error> invalid(std::string message)
+{
+	return core::makeError(core::ErrorCode::InvalidArgument, std::move(message));
+}
+
+std::string glErrorName(GLenum error)
+{
+	switch (error) {
+	case GL_INVALID_ENUM:
+		return "GL_INVALID_ENUM";
+	case GL_INVALID_VALUE:
+		return "GL_INVALID_VALUE";
+	case GL_INVALID_OPERATION:
+		return "GL_INVALID_OPERATION";
+	case GL_INVALID_FRAMEBUFFER_OPERATION:
+		return "GL_INVALID_FRAMEBUFFER_OPERATION";
+	case GL_OUT_OF_MEMORY:
+		return "GL_OUT_OF_MEMORY (the images, fields and meshes do not fit in GL memory)";
+	default:
+		return "GL error " + std::to_string(error);
+	}
+}
+
+/// Collects every pending GL error; an empty result means none.
+std::optional<core::Error> glFailure(const std::string &where)
+{
+	std::string errors;
+	for (GLenum e = glGetError(); e != GL_NO_ERROR; e = glGetError())
+		errors += (errors.empty() ? "" : ", ") + glErrorName(e);
+	if (errors.empty())
+		return std::nullopt;
+	return core::Error { core::ErrorCode::IoError, "GL renderer: " + where + ": " + errors };
+}
+
+core::Result<Shader> compileShader(GLenum type, const std::string &name)
+{
+	const std::string_view source = shaderSource(name);
+	if (source.empty())
+		return core::makeError(core::ErrorCode::InvalidData,
+		                       "GL renderer: shader " + name +
+		                               " is not embedded in this build");
+	Shader shader(glCreateShader(type));
+	const char *text = source.data();
+	const GLint length = GLint(source.size());
+	glShaderSource(shader.get(), 1, &text, &length);
+	glCompileShader(shader.get());
+	GLint ok = GL_FALSE;
+	glGetShaderiv(shader.get(), GL_COMPILE_STATUS, &ok);
+	if (!ok) {
+		GLint logLength = 0;
+		glGetShaderiv(shader.get(), GL_INFO_LOG_LENGTH, &logLength);
+		std::string log(std::size_t(std::max(logLength, 1)), '\0');
+		glGetShaderInfoLog(shader.get(), GLsizei(log.size()), nullptr, log.data());
+		return core::makeError(core::ErrorCode::InvalidData,
+		                       "GL renderer: shader " + name +
+		                               " failed to compile: " + log.c_str());
+	}
+	return shader;
+}
+
+core::Result<Program> linkProgram(const std::string &vertex, const std::string &fragment)
+{
+	auto vs = compileShader(GL_VERTEX_SHADER, vertex);
+	if (!vs)
+		return std::unexpected(vs.error());
+	auto fs = compileShader(GL_FRAGMENT_SHADER, fragment);
+	if (!fs)
+		return std::unexpected(fs.error());
+	Program program(glCreateProgram());
+	glAttachShader(program.get(), vs->get());
+	glAttachShader(program.get(), fs->get());
+	glLinkProgram(program.get());
+	GLint ok = GL_FALSE;
+	glGetProgramiv(program.get(), GL_LINK_STATUS, &ok);
+	glDetachShader(program.get(), vs->get());
+	glDetachShader(program.get(), fs->get());
+	if (!ok) {
+		GLint logLength = 0;
+		glGetProgramiv(program.get(), GL_INFO_LOG_LENGTH, &logLength);
+		std::string log(std::size_t(std::max(logLength, 1)), '\0');
+		glGetProgramInfoLog(program.get(), GLsizei(log.size()), nullptr, log.data());
+		return core::makeError(core::ErrorCode::InvalidData,
+		                       "GL renderer: program " + vertex + " + " + fragment +
+		                               " failed to link: " + log.c_str());
+	}
+	return program;
+}
+
+Texture makeTexture(GLint internalFormat, cv::Size size, GLenum format, GLenum type,
+                    const void *data)
+{
+	GLuint name = 0;
+	glGenTextures(1, &name);
+	glBindTexture(GL_TEXTURE_2D, name);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+	glTexImage2D(GL_TEXTURE_2D, 0, internalFormat, size.width, size.height, 0, format, type,
+	             data);
+	return Texture(name);
+}
+
+/// Uploads a continuous copy of \p m (rows tightly packed, alignment 1).
+Texture uploadMat(const cv::Mat &m, GLint internalFormat, GLenum format, GLenum type)
+{
+	const cv::Mat packed = m.isContinuous() ? m : m.clone();
+	glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+	glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+	return makeTexture(internalFormat, packed.size(), format, type, packed.data);
+}
+
+Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth = 0)
+{
+	GLuint name = 0;
+	glGenFramebuffers(1, &name);
+	glBindFramebuffer(GL_FRAMEBUFFER, name);
+	std::vector<GLenum> buffers;
+	for (GLuint texture : colours) {
+		const GLenum attachment = GLenum(GL_COLOR_ATTACHMENT0 + buffers.size());
+		glFramebufferTexture2D(GL_FRAMEBUFFER, attachment, GL_TEXTURE_2D, texture, 0);
+		buffers.push_back(attachment);
+	}
+	if (depth)
+		glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
+		                          depth);
+	glDrawBuffers(GLsizei(buffers.size()), buffers.data());
+	return Framebuffer(name);
+}
+
+std::string describe(const cv::Mat &m)
+{
+	return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " " +
+	       cv::typeToString(m.type());
+}
+
+} // namespace
+
+core::Validation GlRendererOptions::validate()
+{
+	core::Validation v;
+	if (!(meshTolerance >= 0.0f && meshTolerance <= 1.0f)) {
+		v.validity = core::Validity::Invalid;
+		v.message += "meshTolerance must be in [0, 1] pixels; ";
+	}
+	if (blockSize < 2 || blockSize > 64 || blockSize % 2 != 0) {
+		v.validity = core::Validity::Invalid;
+		v.message += "blockSize must be even and in [2, 64]; ";
+	}
+	return v;
+}
+
+struct GlRenderer::Impl {
+	GlRendererOptions options;
+	std::string description;
+	GlTimings timings;
+
+	Program mesh, accumulate, resolve;
+	VertexArray vertexArray;
+
+	// Input, kept on the host too: the field textures carry each field's
+	// divergence at the connectedness radius, rebuilt when a draw asks for
+	// another radius. In layer mode (renderLayers) image i's only motion term
+	// is its own displacement, stored at fields[i][i] with scale 1.
+	cv::Size size;
+	std::size_t count = 0;
+	bool layerMode = false;
+	std::vector<std::vector<cv::Mat>> hostFields;
+	std::vector<cv::Mat> hostConfidence;
+	int packedRadius = 0;
+	std::array<Texture, 4> images;
+	std::array<std::array<Texture, 4>, 4> fields;
+	std::array<Texture, 4> confidence;
+	std::array<Buffer, 4> meshes;
+	std::array<std::size_t, 4> meshIndexCount {};
+
+	// Render targets, sized to the input.
+	Texture layerColour, layerWarped, blend, marks, output;
+	Renderbuffer depth;
+	Framebuffer layerTarget, blendTarget, outputTarget;
+	bool drawn = false;
+
+	core::Result<void> upload(const std::vector<cv::Mat> &imageList,
+	                          const std::vector<std::vector<cv::Mat>> &fieldMatrix,
+	                          const std::vector<cv::Mat> &confidenceList, bool layers);
+	void packFields(int radius);
+	void allocateTargets();
+	core::Result<void> drawTerms(std::span<const float> weights, const RenderOptions &options);
+};
+
+GlRenderer::GlRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl))
+{}
+
+GlRenderer::~GlRenderer() = default;
+
+core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOptions &options)
+{
+	GlRendererOptions checked = options;
+	if (const core::Validation v = checked.validate(); !v.ok())
+		return invalid("GL renderer options: " + v.message);
+	const auto *version = reinterpret_cast<const char *>(glGetString(GL_VERSION));
+	if (!version)
+		return core::makeError(core::ErrorCode::Unsupported,
+		                       "GL renderer: no current OpenGL context");
+	GLint major = 0, minor = 0;
+	glGetIntegerv(GL_MAJOR_VERSION, &major);
+	glGetIntegerv(GL_MINOR_VERSION, &minor);
+	const auto *rendererName = reinterpret_cast<const char *>(glGetString(GL_RENDERER));
+	const std::string description =
+	        std::string(rendererName ? rendererName : "unknown renderer") + ", " + version;
+	if (major * 10 + minor < 33)
+		return core::makeError(
+		        core::ErrorCode::Unsupported,
+		        "GL renderer: needs OpenGL 3.3 core or later, the context is " +
+		                description);
+
+	auto impl = std::make_unique<Impl>();
+	impl->options = checked;
+	impl->description = description;
+	struct Pass {
+		Program *program;
+		const char *vertex, *fragment;
+	};
+	const Pass passes[] = {
+		{ &impl->mesh, "mesh.vert", "mesh.frag" },
+		{ &impl->accumulate, "fullscreen.vert", "accumulate.frag" },
+		{ &impl->resolve, "fullscreen.vert", "resolve.frag" },
+	};
+	for (const Pass &pass : passes) {
+		auto program = linkProgram(pass.vertex, pass.fragment);
+		if (!program)
+			return std::unexpected(program.error());
+		*pass.program = std::move(*program);
+	}
+	GLuint vao = 0;
+	glGenVertexArrays(1, &vao);
+	impl->vertexArray = VertexArray(vao);
+	if (auto failure = glFailure("set-up"))
+		return std::unexpected(*failure);
+	return std::unique_ptr<GlRenderer>(new GlRenderer(std::move(impl)));
+}
+
+void GlRenderer::Impl::allocateTargets()
+{
+	layerColour = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
+	layerWarped = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
+	blend = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
+	marks = makeTexture(GL_R8, size, GL_RED, GL_UNSIGNED_BYTE, nullptr);
+	output = makeTexture(GL_RGBA8, size, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+	GLuint rb = 0;
+	glGenRenderbuffers(1, &rb);
+	glBindRenderbuffer(GL_RENDERBUFFER, rb);
+	glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, size.width, size.height);
+	depth = Renderbuffer(rb);
+	layerTarget = makeFramebuffer({ layerColour.get(), layerWarped.get() }, depth.get());
+	blendTarget = makeFramebuffer({ blend.get(), marks.get() });
+	outputTarget = makeFramebuffer({ output.get() });
+	glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+namespace {
+
+/// (u, v, div, confidence) per pixel: the field, its divergence with central
+/// differences at +-radius (indices clamped, as cpu_renderer.cpp), and the
+/// confidence of the image it starts from (empty = 1).
+cv::Mat packField(const cv::Mat &field, const cv::Mat &confidence, int radius)
+{
+	const int width = field.cols, height = field.rows;
+	cv::Mat packed(field.size(), CV_32FC4);
+	const float invTwoR = 1.0f / float(2 * radius);
+	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
+		for (int y = range.start; y < range.end; ++y) {
+			const auto *row = field.ptr<cv::Vec2f>(y);
+			const auto *up = field.ptr<cv::Vec2f>(std::max(y - radius, 0));
+			const auto *down = field.ptr<cv::Vec2f>(std::min(y + radius, height - 1));
+			const float *conf = confidence.empty() ? nullptr : confidence.ptr<float>(y);
+			auto *out = packed.ptr<cv::Vec4f>(y);
+			for (int x = 0; x < width; ++x) {
+				const float du = row[std::min(x + radius, width - 1)][0] -
+				                 row[std::max(x - radius, 0)][0];
+				const float dv = down[x][1] - up[x][1];
+				out[x] =
+				        cv::Vec4f(row[x][0], row[x][1], du * invTwoR + dv * invTwoR,
+				                  conf ? conf[x] : 1.0f);
+			}
+		}
+	});
+	return packed;
+}
+
+} // namespace
+
+void GlRenderer::Impl::packFields(int radius)
+{
+	for (std::size_t i = 0; i < count; ++i)
+		for (std::size_t j = 0; j < count; ++j) {
+			fields[i][j].reset();
+			const cv::Mat &f = hostFields[i][j];
+			if (f.empty() || (i == j) != layerMode)
+				continue;
+			const cv::Mat noConfidence;
+			fields[i][j] = uploadMat(
+			        packField(f,
+			                  hostConfidence.empty() ? noConfidence : hostConfidence[i],
+			                  radius),
+			        GL_RGBA32F, GL_RGBA, GL_FLOAT);
+		}
+	packedRadius = radius;
+}
+
+core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageList,
+                                            const std::vector<std::vector<cv::Mat>> &fieldMatrix,
+                                            const std::vector<cv::Mat> &confidenceList, bool layers)
+{
+	const auto start = Clock::now();
+	drawn = false;
+	const cv::Size newSize = imageList.front().size();
+	if (newSize != size || !output.get()) {
+		size = newSize;
+		allocateTargets();
+	}
+	count = imageList.size();
+	layerMode = layers;
+	hostFields = fieldMatrix;
+	hostConfidence = confidenceList;
+	packFields(RenderOptions {}.connectednessRadius);
+	double meshMs = 0.0;
+	for (std::size_t i = 0; i < 4; ++i) {
+		images[i].reset();
+		confidence[i].reset();
+		meshes[i].reset();
+		meshIndexCount[i] = 0;
+		if (i >= count)
+			continue;
+		images[i] = uploadMat(imageList[i], GL_RGB8UI, GL_RGB_INTEGER, GL_UNSIGNED_BYTE);
+		const cv::Mat &conf = confidenceList.empty() ? cv::Mat() : confidenceList[i];
+		confidence[i] = conf.empty() ? uploadMat(cv::Mat(size, CV_32F, cv::Scalar(1.0)),
+		                                         GL_R32F, GL_RED, GL_FLOAT)
+		                             : uploadMat(conf, GL_R32F, GL_RED, GL_FLOAT);
+		std::vector<cv::Mat> own;
+		for (std::size_t j = 0; j < count; ++j)
+			if (!fieldMatrix[i][j].empty() && (i == j) == layers)
+				own.push_back(fieldMatrix[i][j]);
+		const auto meshStart = Clock::now();
+		const std::vector<uint32_t> indices = meshIndices(
+		        size.width, size.height, own, options.meshTolerance, options.blockSize);
+		meshMs += millisecondsSince(meshStart);
+		GLuint buffer = 0;
+		glGenBuffers(1, &buffer);
+		glBindVertexArray(vertexArray.get());
+		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffer);
+		glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)),
+		             indices.data(), GL_STATIC_DRAW);
+		glBindVertexArray(0);
+		meshes[i] = Buffer(buffer);
+		meshIndexCount[i] = indices.size();
+	}
+	glFinish();
+	timings.meshMs = meshMs;
+	timings.uploadMs = millisecondsSince(start);
+	if (auto failure = glFailure("upload")) {
+		count = 0;
+		return std::unexpected(*failure);
+	}
+	return {};
+}
+
+core::Result<void> GlRenderer::setInput(const BlendInput &input)
+{
+	try {
+		if (auto ok = input.check(); !ok)
+			return ok;
+		return impl_->upload(input.images, input.fields, input.confidence, false);
+	} catch (const cv::Exception &e) {
+		return invalid(std::string("GL renderer: OpenCV error: ") + e.what());
+	} catch (const std::bad_alloc &) {
+		return invalid("GL renderer: out of memory");
+	}
+}
+
+core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
+                                               const RenderOptions &renderOptions)
+{
+	if (renderOptions.connectednessRadius != packedRadius)
+		packFields(renderOptions.connectednessRadius);
+	const int width = size.width, height = size.height;
+	glBindVertexArray(vertexArray.get());
+	glViewport(0, 0, width, height);
+	glDisable(GL_SCISSOR_TEST);
+	glDisable(GL_CULL_FACE);
+	glDisable(GL_STENCIL_TEST);
+	glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+	auto bindTexture = [](GLuint unit, GLuint texture) {
+		glActiveTexture(GL_TEXTURE0 + unit);
+		glBindTexture(GL_TEXTURE_2D, texture);
+	};
+	auto uniform = [](const Program &program, const char *name) {
+		return glGetUniformLocation(program.get(), name);
+	};
+	const float clearColour[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
+
+	glBindFramebuffer(GL_FRAMEBUFFER, blendTarget.get());
+	glDisable(GL_BLEND);
+	glClearBufferfv(GL_COLOR, 0, clearColour);
+	glClearBufferfv(GL_COLOR, 1, clearColour);
+
+	for (std::size_t i = 0; i < count; ++i) {
+		if (!(weights[i] > 0.0f))
+			continue;
+		// The motion terms: D_i = sum_j w_j d_ij, or the layer's own
+		// displacement.
+		std::array<GLuint, 3> termTextures { 0, 0, 0 };
+		std::array<float, 3> scales { 0.0f, 0.0f, 0.0f };
+		int terms = 0;
+		if (layerMode) {
+			termTextures[0] = fields[i][i].get();
+			scales[0] = 1.0f;
+			terms = 1;
+		} else {
+			for (std::size_t j = 0; j < count; ++j) {
+				if (j == i || !(weights[j] > 0.0f))
+					continue;
+				if (!fields[i][j].get())
+					return invalid(
+					        "GL renderer: field " + std::to_string(i) + "->" +
+					        std::to_string(j) +
+					        " is needed (both weights are positive) but empty");
+				termTextures[terms] = fields[i][j].get();
+				scales[terms] = weights[j];
+				++terms;
+			}
+		}
+
+		// 1. The warped mesh, faster in front.
+		glBindFramebuffer(GL_FRAMEBUFFER, layerTarget.get());
+		glClearBufferfv(GL_COLOR, 0, clearColour);
+		glClearBufferfv(GL_COLOR, 1, clearColour);
+		const float clearDepth = 0.0f;
+		glDepthMask(GL_TRUE);
+		glClearBufferfv(GL_DEPTH, 0, &clearDepth);
+		glEnable(GL_DEPTH_TEST);
+		glDepthFunc(GL_GREATER);
+		glUseProgram(mesh.get());
+		for (GLuint k = 0; k < 3; ++k)
+			bindTexture(k, termTextures[k]);
+		bindTexture(3, confidence[i].get());
+		bindTexture(4, images[i].get());
+		glUniform1i(uniform(mesh, "field0"), 0);
+		glUniform1i(uniform(mesh, "field1"), 1);
+		glUniform1i(uniform(mesh, "field2"), 2);
+		glUniform1i(uniform(mesh, "confidence"), 3);
+		glUniform1i(uniform(mesh, "image"), 4);
+		glUniform1i(uniform(mesh, "termCount"), terms);
+		glUniform3f(uniform(mesh, "scales"), scales[0], scales[1], scales[2]);
+		glUniform2i(uniform(mesh, "size"), width, height);
+		glUniform1f(uniform(mesh, "minConnectedness"), renderOptions.minConnectedness);
+		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, meshes[i].get());
+		glDrawElements(GL_TRIANGLES, GLsizei(meshIndexCount[i]), GL_UNSIGNED_INT, nullptr);
+		glDisable(GL_DEPTH_TEST);
+
+		// 2. Into the blend.
+		glBindFramebuffer(GL_FRAMEBUFFER, blendTarget.get());
+		glEnable(GL_BLEND);
+		glBlendEquation(GL_FUNC_ADD);
+		glBlendFunc(GL_ONE, GL_ONE);
+		glUseProgram(accumulate.get());
+		bindTexture(0, layerColour.get());
+		bindTexture(1, layerWarped.get());
+		glUniform1i(uniform(accumulate, "layerColour"), 0);
+		glUniform1i(uniform(accumulate, "layerWarped"), 1);
+		glUniform1f(uniform(accumulate, "weight"), weights[i]);
+		glUniform1i(uniform(accumulate, "feather"), renderOptions.feather ? 1 : 0);
+		glUniform1f(uniform(accumulate, "threshold2"),
+		            renderOptions.featherThreshold * renderOptions.featherThreshold);
+		glDrawArrays(GL_TRIANGLES, 0, 3);
+		glDisable(GL_BLEND);
+	}
+
+	// 3. Normalise, fall back, feather, round.
+	glBindFramebuffer(GL_FRAMEBUFFER, outputTarget.get());
+	glUseProgram(resolve.get());
+	bindTexture(0, blend.get());
+	bindTexture(1, marks.get());
+	glUniform1i(uniform(resolve, "blend"), 0);
+	glUniform1i(uniform(resolve, "marks"), 1);
+	float fallbackWeights[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
+	for (std::size_t i = 0; i < 4; ++i) {
+		const std::string name = "image" + std::to_string(i);
+		// Absent images: any bound integer texture, with weight 0.
+		bindTexture(GLuint(2 + i), images[i < count ? i : 0].get());
+		glUniform1i(uniform(resolve, name.c_str()), GLint(2 + i));
+		if (i < count)
+			fallbackWeights[i] = weights[i];
+	}
+	glUniform4fv(uniform(resolve, "weights"), 1, fallbackWeights);
+	glUniform1i(uniform(resolve, "feather"), renderOptions.feather ? 1 : 0);
+	glDrawArrays(GL_TRIANGLES, 0, 3);
+
+	glBindFramebuffer(GL_FRAMEBUFFER, 0);
+	glBindVertexArray(0);
+	glUseProgram(0);
+	if (auto failure = glFailure("draw"))
+		return std::unexpected(*failure);
+	drawn = true;
+	return {};
+}
+
+core::Result<void> GlRenderer::draw(std::span<const float> weights, const RenderOptions &options)
+{
+	if (impl_->count == 0)
+		return invalid("GL renderer: draw() before setInput()");
+	RenderOptions checked = options;
+	if (const core::Validation v = checked.validate(); !v.ok())
+		return invalid("render options: " + v.message);
+	if (auto ok = checkWeights(weights, impl_->count); !ok)
+		return ok;
+	return impl_->drawTerms(weights, checked);
+}
+
+core::Result<cv::Mat> GlRenderer::readback()
+{
+	Impl &impl = *impl_;
+	if (!impl.drawn)
+		return invalid("GL renderer: readback() before draw()");
+	try {
+		const auto start = Clock::now();
+		cv::Mat rgba(impl.size, CV_8UC4);
+		glBindFramebuffer(GL_READ_FRAMEBUFFER, impl.outputTarget.get());
+		glReadBuffer(GL_COLOR_ATTACHMENT0);
+		glPixelStorei(GL_PACK_ALIGNMENT, 4);
+		glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+		glReadPixels(0, 0, impl.size.width, impl.size.height, GL_RGBA, GL_UNSIGNED_BYTE,
+		             rgba.data);
+		glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+		if (auto failure = glFailure("readback"))
+			return std::unexpected(*failure);
+		// The textures hold the images' own channel order (B, G, R).
+		cv::Mat out;
+		cv::cvtColor(rgba, out, cv::COLOR_BGRA2BGR);
+		impl.timings.readbackMs = millisecondsSince(start);
+		return out;
+	} catch (const cv::Exception &e) {
+		return invalid(std::string("GL renderer: OpenCV error: ") + e.what());
+	} catch (const std::bad_alloc &) {
+		return invalid("GL renderer: out of memory");
+	}
+}
+
+core::Result<cv::Mat> GlRenderer::render(std::span<const float> weights,
+                                         const RenderOptions &options)
+{
+	if (auto ok = draw(weights, options); !ok)
+		return std::unexpected(ok.error());
+	return readback();
+}
+
+core::Result<cv::Mat> GlRenderer::renderLayers(const std::vector<WarpLayer> &layers,
+                                               const RenderOptions &options)
+{
+	try {
+		if (layers.empty() || layers.size() > 4)
+			return invalid("GL renderer: 1 to 4 layers are needed, got " +
+			               std::to_string(layers.size()));
+		RenderOptions checked = options;
+		if (const core::Validation v = checked.validate(); !v.ok())
+			return invalid("render options: " + v.message);
+		const std::size_t n = layers.size();
+		const cv::Mat &first = layers.front().image;
+		if (first.empty() || first.type() != CV_8UC3)
+			return invalid(
+			        "GL renderer: layer 0 image must be a non-empty CV_8UC3, got " +
+			        describe(first));
+		std::vector<cv::Mat> imageList(n), confidenceList(n);
+		std::vector<std::vector<cv::Mat>> fieldMatrix(n, std::vector<cv::Mat>(n));
+		std::vector<float> weights(n);
+		for (std::size_t i = 0; i < n; ++i) {
+			const WarpLayer &layer = layers[i];
+			const std::string name = "GL renderer: layer " + std::to_string(i);
+			if (layer.image.type() != CV_8UC3 || layer.image.size() != first.size())
+				return invalid(name + " image must be CV_8UC3 of " +
+				               describe(first) + "'s size, got " +
+				               describe(layer.image));
+			if (layer.displacement.type() != CV_32FC2 ||
+			    layer.displacement.size() != first.size())
+				return invalid(
+				        name +
+				        " displacement must be CV_32FC2 of the image size, got " +
+				        describe(layer.displacement));
+			if (!cv::checkRange(layer.displacement, true))
+				return invalid(name +
+				               " displacement has non-finite (NaN or inf) entries");
+			if (!layer.confidence.empty() &&
+			    (layer.confidence.type() != CV_32FC1 ||
+			     layer.confidence.size() != first.size() ||
+			     !cv::checkRange(layer.confidence, true, nullptr, 0.0, 1.0 + 1e-6)))
+				return invalid(
+				        name +
+				        " confidence must be CV_32FC1 of the image size with "
+				        "values in [0, 1], got " +
+				        describe(layer.confidence));
+			imageList[i] = layer.image;
+			fieldMatrix[i][i] = layer.displacement;
+			confidenceList[i] = layer.confidence;
+			weights[i] = layer.weight;
+		}
+		// One layer: checkWeights() wants at least the layer count only.
+		if (auto ok = checkWeights(weights, n); !ok)
+			return std::unexpected(ok.error());
+		if (auto ok = impl_->upload(imageList, fieldMatrix, confidenceList, true); !ok)
+			return std::unexpected(ok.error());
+		if (auto ok = impl_->drawTerms(weights, checked); !ok)
+			return std::unexpected(ok.error());
+		return readback();
+	} catch (const cv::Exception &e) {
+		return invalid(std::string("GL renderer: OpenCV error: ") + e.what());
+	} catch (const std::bad_alloc &) {
+		return invalid("GL renderer: out of memory");
+	}
+}
+
+void GlRenderer::finish()
+{
+	glFinish();
+}
+
+unsigned GlRenderer::outputTexture() const
+{
+	return impl_->output.get();
+}
+
+cv::Size GlRenderer::size() const
+{
+	return impl_->size;
+}
+
+std::size_t GlRenderer::triangleCount(std::size_t i) const
+{
+	return i < 4 ? impl_->meshIndexCount[i] / 3 : 0;
+}
+
+const GlTimings &GlRenderer::timings() const
+{
+	return impl_->timings;
+}
+
+const std::string &GlRenderer::description() const
+{
+	return impl_->description;
+}
+
+} // namespace timeslice::effects
