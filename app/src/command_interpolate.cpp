@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "timeslice/core/image_io.h"
 #include "timeslice/effects/cpu_renderer.h"
+#include "timeslice/effects/interpolator.h"
 
 namespace timeslice::app {
 
@@ -19,6 +20,7 @@ struct InterpolateArgs {
 	double t = 0.5;
 	int frames = 0;
 	bool noFeather = false;
+	std::string renderer = "gl";
 	SolveArgs solve;
 };
 
@@ -30,6 +32,10 @@ int runInterpolate(const InterpolateArgs &args)
 		            ": output needs an image extension (.png, .tif, .exr, .jpg), or use "
 		            "--frames N with a folder");
 
+	auto kind = effects::parseRendererKind(args.renderer);
+	if (!kind)
+		return fail("--renderer: " + kind.error().message);
+
 	auto solved = solvePair(args.a, args.b, args.solve, "solve: ");
 	if (!solved)
 		return fail(solved.error());
@@ -37,10 +43,27 @@ int runInterpolate(const InterpolateArgs &args)
 
 	effects::RenderOptions render;
 	render.feather = !args.noFeather;
+	auto input = effects::pairInput(solved->a, solved->b, fields.flowAToB, fields.flowBToA,
+	                                fields.validA, fields.validB, render);
+	if (!input)
+		return fail(input.error());
+	auto interpolator = effects::Interpolator::create(*kind);
+	if (!interpolator && *kind == effects::RendererKind::Gl) {
+		// No GL at all (no EGL display, no driver): the CPU reference gives
+		// the same images, only slower.
+		std::fprintf(stderr, "render: GL unavailable (%s); using the CPU renderer\n",
+		             interpolator.error().message.c_str());
+		interpolator = effects::Interpolator::create(effects::RendererKind::Cpu);
+	}
+	if (!interpolator)
+		return fail(interpolator.error());
+	if (auto ok = (*interpolator)->setInput(*input); !ok)
+		return fail(ok.error());
+	if (!args.solve.quiet)
+		std::fprintf(stderr, "render: %s\n", (*interpolator)->description().c_str());
 	auto renderAt = [&](double t) {
-		return effects::interpolatePair(solved->a, solved->b, fields.flowAToB,
-		                                fields.flowBToA, fields.validA, fields.validB,
-		                                static_cast<float>(t), render);
+		const float weights[] = { 1.0f - static_cast<float>(t), static_cast<float>(t) };
+		return (*interpolator)->render(weights, render);
 	};
 
 	if (!sequence) {
@@ -79,9 +102,11 @@ Command addInterpolateCommand(CLI::App &app)
 	auto args = std::make_shared<InterpolateArgs>();
 	CLI::App *cmd = app.add_subcommand(
 	        "interpolate",
-	        "Render in-between images of A and B (seed paper ch. 5 on the CPU).\n"
+	        "Render in-between images of A and B (seed paper ch. 5).\n"
 	        "--t renders one image at position t (0 = A, 1 = B); --frames N renders N evenly "
-	        "spaced images t = i/(N+1) into a folder as frame_0001.png ...");
+	        "spaced images t = i/(N+1) into a folder as frame_0001.png ...\n"
+	        "The GL renderer runs headless (EGL: a GPU, or Mesa's llvmpipe); where no GL "
+	        "context can be made it falls back to the CPU reference and says so.");
 	cmd->add_option("A", args->a, "First image")->required();
 	cmd->add_option("B", args->b, "Second image")->required();
 	cmd->add_option("-o,--output", args->output, "Output image, or folder with --frames")
@@ -94,6 +119,10 @@ Command addInterpolateCommand(CLI::App &app)
 	        ->excludes(t);
 	cmd->add_flag("--no-feather", args->noFeather,
 	              "Disable the low-pass at motion discontinuities (ch. 5.3)");
+	cmd->add_option("--renderer", args->renderer,
+	                "gl (GPU or software GL, falls back to cpu) or cpu (the reference)")
+	        ->check(CLI::IsMember({ "gl", "cpu" }))
+	        ->capture_default_str();
 	addSolveOptions(*cmd, args->solve);
 	return { cmd, [args] { return runInterpolate(*args); } };
 }

@@ -24,11 +24,13 @@ struct CliRun {
 	std::string output; ///< stdout and stderr together.
 };
 
-CliRun runTimeslice(const std::string &args)
+/// Runs timeslice with \p args; \p environment (e.g. "NAME=value ") is
+/// prefixed to the shell command.
+CliRun runTimeslice(const std::string &args, const std::string &environment = {})
 {
 	const char *bin = std::getenv("TIMESLICE_BIN");
 	const fs::path exe = fs::path(bin ? bin : ".") / "timeslice";
-	const std::string cmd = exe.string() + " " + args + " 2>&1";
+	const std::string cmd = environment + exe.string() + " " + args + " 2>&1";
 	CliRun run;
 	FILE *pipe = popen(cmd.c_str(), "r");
 	if (!pipe)
@@ -124,6 +126,34 @@ TEST_F(Cli, InterpolateWritesFramesIntoAFolder)
 		EXPECT_FALSE(cv::imread((fs::path(out) / name).string()).empty()) << name;
 	}
 	EXPECT_FALSE(fs::exists(fs::path(out) / "frame_0004.png"));
+}
+
+TEST_F(Cli, GlAndCpuRenderersAgreeAndGlFallsBackToCpu)
+{
+	const std::string gl = path("gl.png"), cpu = path("cpu.png"), fallback = path("fb.png");
+	const std::string common = "interpolate " + a_ + " " + b_ + " --t 0.4 --preset flow ";
+	const CliRun glRun = runTimeslice(common + "--renderer gl -o " + gl);
+	ASSERT_EQ(glRun.exitCode, 0) << glRun.output;
+	ASSERT_EQ(runTimeslice(common + "--renderer cpu -q -o " + cpu).exitCode, 0);
+	const cv::Mat glImage = cv::imread(gl), cpuImage = cv::imread(cpu);
+	ASSERT_FALSE(glImage.empty());
+	ASSERT_FALSE(cpuImage.empty());
+	if (glRun.output.find("using the CPU renderer") == std::string::npos) {
+		EXPECT_LE(cv::norm(glImage, cpuImage, cv::NORM_INF), 2.0) << glRun.output;
+	}
+
+	// Without any EGL vendor library no GL context can be made: the CLI says
+	// so once and renders on the CPU, giving the CPU's image.
+	const CliRun run = runTimeslice(common + "-q -o " + fallback,
+	                                "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent ");
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	const auto first = run.output.find("using the CPU renderer");
+	ASSERT_NE(first, std::string::npos) << run.output;
+	EXPECT_EQ(run.output.find("using the CPU renderer", first + 1), std::string::npos);
+	EXPECT_EQ(cv::norm(cv::imread(fallback), cpuImage, cv::NORM_INF), 0.0);
+
+	expectFailure(common + "--renderer vulkan -o " + path("v.png"), "--renderer",
+	              path("v.png"));
 }
 
 TEST_F(Cli, MissingInputIsNamed)
