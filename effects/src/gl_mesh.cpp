@@ -24,9 +24,9 @@ public:
 		return uint32_t(vy) * uint32_t(cols_) + uint32_t(vx);
 	}
 
-	cv::Vec2f field(std::size_t k, int vx, int vy) const
+	cv::Vec4f field(std::size_t k, int vx, int vy) const
 	{
-		return fields_[k].at<cv::Vec2f>(std::clamp(vy - 1, 0, height_ - 1),
+		return fields_[k].at<cv::Vec4f>(std::clamp(vy - 1, 0, height_ - 1),
 		                                std::clamp(vx - 1, 0, width_ - 1));
 	}
 	std::size_t fieldCount() const { return fields_.size(); }
@@ -39,7 +39,7 @@ private:
 /// Interpolation of a value over the fan of four triangles from the centre
 /// vertex (h, h) of a block [0, 2h]^2 to its corners, at local vertex (i, j).
 /// Each triangle is (corner a, corner b, centre); the value is linear in it.
-cv::Vec2f fanValue(int i, int j, int h, const cv::Vec2f corner[4], const cv::Vec2f &centre)
+cv::Vec4f fanValue(int i, int j, int h, const cv::Vec4f corner[4], const cv::Vec4f &centre)
 {
 	// corner: 0 = (0, 0), 1 = (2h, 0), 2 = (2h, 2h), 3 = (0, 2h).
 	const int rx = i - h, ry = j - h;
@@ -64,25 +64,28 @@ cv::Vec2f fanValue(int i, int j, int h, const cv::Vec2f corner[4], const cv::Vec
 	const double la = (rx * by - ry * bx) / det;
 	const double lb = (ax * ry - ay * rx) / det;
 	const double lm = 1.0 - la - lb;
-	return cv::Vec2f(float(la * corner[a][0] + lb * corner[b][0] + lm * centre[0]),
-	                 float(la * corner[a][1] + lb * corner[b][1] + lm * centre[1]));
+	cv::Vec4f out;
+	for (int c = 0; c < 4; ++c)
+		out[c] = float(la * corner[a][c] + lb * corner[b][c] + lm * centre[c]);
+	return out;
 }
 
 /// Whether the block with top-left vertex (x0, y0) and size b may be a fan.
-bool blockIsAffine(const VertexGrid &grid, int x0, int y0, int b, float tolerance)
+bool blockIsAffine(const VertexGrid &grid, int x0, int y0, int b, const cv::Vec4f &tolerance)
 {
 	const int h = b / 2;
 	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
-		const cv::Vec2f corner[4] = { grid.field(k, x0, y0), grid.field(k, x0 + b, y0),
+		const cv::Vec4f corner[4] = { grid.field(k, x0, y0), grid.field(k, x0 + b, y0),
 			                      grid.field(k, x0 + b, y0 + b),
 			                      grid.field(k, x0, y0 + b) };
-		const cv::Vec2f centre = grid.field(k, x0 + h, y0 + h);
+		const cv::Vec4f centre = grid.field(k, x0 + h, y0 + h);
 		for (int j = 0; j <= b; ++j)
 			for (int i = 0; i <= b; ++i) {
-				const cv::Vec2f d = grid.field(k, x0 + i, y0 + j) -
+				const cv::Vec4f d = grid.field(k, x0 + i, y0 + j) -
 				                    fanValue(i, j, h, corner, centre);
-				if (!(std::abs(d[0]) <= tolerance && std::abs(d[1]) <= tolerance))
-					return false;
+				for (int c = 0; c < 4; ++c)
+					if (!(std::abs(d[c]) <= tolerance[c]))
+						return false;
 			}
 	}
 	return true;
@@ -98,13 +101,13 @@ void addQuad(const VertexGrid &grid, int qx, int qy, std::vector<uint32_t> &out)
 } // namespace
 
 std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> fields,
-                                  float tolerance, int blockSize)
+                                  const cv::Vec4f &tolerance, int blockSize)
 {
 	const VertexGrid grid(width, height, fields);
 	const int quadCols = grid.cols() - 1;
 	const int quadRows = grid.rows() - 1;
 	std::vector<uint32_t> out;
-	if (!(tolerance > 0.0f) || blockSize < 2 || blockSize % 2 != 0) {
+	if (!(tolerance[0] > 0.0f) || blockSize < 2 || blockSize % 2 != 0) {
 		out.reserve(std::size_t(quadCols) * quadRows * 6);
 		for (int qy = 0; qy < quadRows; ++qy)
 			for (int qx = 0; qx < quadCols; ++qx)

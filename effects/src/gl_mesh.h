@@ -17,23 +17,24 @@ namespace timeslice::effects {
 /// padded (W + 2) x (H + 2) vertex grid of a W x H image: index
 /// vy * (W + 2) + vx is image pixel (vx - 1, vy - 1), clamped to the image.
 ///
-/// With \p tolerance 0 this is exactly the reference mesh: every quad split
+/// With tolerance[0] <= 0 this is exactly the reference mesh: every quad split
 /// along its v00-v11 diagonal, T0 = (v00, v10, v11) before T1 = (v00, v11,
-/// v01), quads row-major. With \p tolerance > 0 the quad grid is cut into
-/// blocks of \p blockSize x \p blockSize quads; a block where every field in
-/// \p fields, at every vertex, differs from its interpolation over a fan of
-/// triangles from the block's centre vertex to its corners by at most
-/// \p tolerance pixels (in u and in v) is drawn as that fan: the renderer
-/// takes every other attribute per pixel (mesh.frag), so only the source
-/// points move, by at most about the tolerance. A fan's edge next to finer triangles includes every
-/// vertex on it, so the mesh stays watertight (every edge is shared by
-/// exactly two triangles or lies on the outer border) and the top-left rule
-/// still covers each pixel centre once.
-/// \param[in] fields CV_32FC2 of size W x H, finite; the layer's motion is a
-///            combination of these with weights summing to at most 1, so the
-///            bound holds for it too.
+/// v01), quads row-major. Otherwise the quads between image pixels are cut
+/// into blocks of \p blockSize x \p blockSize; a block where every channel c
+/// of every attribute image, at every vertex, differs from its interpolation
+/// over a fan of triangles from the block's centre vertex to its corners by
+/// at most tolerance[c] is drawn as that fan, so the renderer's interpolated
+/// vertex attributes stay within the tolerances of the per-pixel mesh's.
+/// A fan's side next to finer triangles includes every vertex on it, so the
+/// mesh stays watertight (every edge is shared by exactly two triangles or
+/// lies on the outer border) and the top-left rule still covers each pixel
+/// centre once. The ring of quads around the image is always per pixel.
+/// \param[in] attributes CV_32FC4 of size W x H, finite: what the vertex
+///            shader interpolates, or what it combines linearly (the
+///            fields, with weights summing to at most 1, so the bounds hold
+///            for the combination too).
 /// \param[in] blockSize Even, >= 2.
-std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> fields,
-                                  float tolerance, int blockSize);
+std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> attributes,
+                                  const cv::Vec4f &tolerance, int blockSize);
 
 } // namespace timeslice::effects

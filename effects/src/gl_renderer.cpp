@@ -209,18 +209,18 @@ core::Result<Program> linkProgram(const std::string &vertex, const std::string &
 }
 
 Texture makeTexture(GLint internalFormat, cv::Size size, GLenum format, GLenum type,
-                    const void *data)
+                    const void *data, GLenum target = GL_TEXTURE_2D, GLint filter = GL_NEAREST)
 {
 	GLuint name = 0;
 	glGenTextures(1, &name);
-	glBindTexture(GL_TEXTURE_2D, name);
-	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
-	glTexImage2D(GL_TEXTURE_2D, 0, internalFormat, size.width, size.height, 0, format, type,
-	             data);
+	glBindTexture(target, name);
+	glTexParameteri(target, GL_TEXTURE_MIN_FILTER, filter);
+	glTexParameteri(target, GL_TEXTURE_MAG_FILTER, filter);
+	glTexParameteri(target, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+	glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+	if (target != GL_TEXTURE_RECTANGLE)
+		glTexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+	glTexImage2D(target, 0, internalFormat, size.width, size.height, 0, format, type, data);
 	return Texture(name);
 }
 
@@ -233,7 +233,10 @@ Texture uploadMat(const cv::Mat &m, GLint internalFormat, GLenum format, GLenum 
 	return makeTexture(internalFormat, packed.size(), format, type, packed.data);
 }
 
-Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth = 0)
+/// A framebuffer with the 2-D textures \p colours as attachments 0, 1, ...
+/// (\p rectangle: the last one is a rectangle texture) and \p depth.
+Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth = 0,
+                            bool rectangle = false)
 {
 	GLuint name = 0;
 	glGenFramebuffers(1, &name);
@@ -241,7 +244,10 @@ Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth 
 	std::vector<GLenum> buffers;
 	for (GLuint texture : colours) {
 		const GLenum attachment = GLenum(GL_COLOR_ATTACHMENT0 + buffers.size());
-		glFramebufferTexture2D(GL_FRAMEBUFFER, attachment, GL_TEXTURE_2D, texture, 0);
+		const bool last = buffers.size() + 1 == colours.size();
+		glFramebufferTexture2D(GL_FRAMEBUFFER, attachment,
+		                       rectangle && last ? GL_TEXTURE_RECTANGLE : GL_TEXTURE_2D,
+		                       texture, 0);
 		buffers.push_back(attachment);
 	}
 	if (depth)
@@ -277,8 +283,11 @@ struct GlRenderer::Impl {
 	GlRendererOptions options;
 	std::string description;
 	GlTimings timings;
+	// Depth in [0, 1] without the [-1, 1] round trip keeps small motion
+	// differences apart; GL 4.5 has glClipControl.
+	bool clipControl = false;
 
-	Program mesh, accumulate, resolve;
+	Program mesh, accumulate, resolve, feather;
 	VertexArray vertexArray;
 
 	// Input, kept on the host too: the field textures carry each field's
@@ -298,9 +307,9 @@ struct GlRenderer::Impl {
 	std::array<std::size_t, 4> meshIndexCount {};
 
 	// Render targets, sized to the input.
-	Texture layerColour, layerWarped, blend, marks, output;
+	Texture layerColour, layerWarped, blend, marks, resolved, output;
 	Renderbuffer depth;
-	Framebuffer layerTarget, blendTarget, outputTarget;
+	Framebuffer layerTarget, blendTarget, resolvedTarget, outputTarget;
 	bool drawn = false;
 
 	core::Result<void> upload(const std::vector<cv::Mat> &imageList,
@@ -340,6 +349,7 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 	auto impl = std::make_unique<Impl>();
 	impl->options = checked;
 	impl->description = description;
+	impl->clipControl = major * 10 + minor >= 45;
 	struct Pass {
 		Program *program;
 		const char *vertex, *fragment;
@@ -348,6 +358,7 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 		{ &impl->mesh, "mesh.vert", "mesh.frag" },
 		{ &impl->accumulate, "fullscreen.vert", "accumulate.frag" },
 		{ &impl->resolve, "fullscreen.vert", "resolve.frag" },
+		{ &impl->feather, "fullscreen.vert", "feather.frag" },
 	};
 	for (const Pass &pass : passes) {
 		auto program = linkProgram(pass.vertex, pass.fragment);
@@ -368,7 +379,10 @@ void GlRenderer::Impl::allocateTargets()
 	layerColour = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
 	layerWarped = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
 	blend = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
-	marks = makeTexture(GL_R8, size, GL_RED, GL_UNSIGNED_BYTE, nullptr);
+	// Rectangle texture, filtered: resolve.frag ORs 3x3 marks in 4 samples.
+	marks = makeTexture(GL_R8, size, GL_RED, GL_UNSIGNED_BYTE, nullptr, GL_TEXTURE_RECTANGLE,
+	                    GL_LINEAR);
+	resolved = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
 	output = makeTexture(GL_RGBA8, size, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
 	GLuint rb = 0;
 	glGenRenderbuffers(1, &rb);
@@ -376,7 +390,8 @@ void GlRenderer::Impl::allocateTargets()
 	glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, size.width, size.height);
 	depth = Renderbuffer(rb);
 	layerTarget = makeFramebuffer({ layerColour.get(), layerWarped.get() }, depth.get());
-	blendTarget = makeFramebuffer({ blend.get(), marks.get() });
+	blendTarget = makeFramebuffer({ blend.get(), marks.get() }, 0, true);
+	resolvedTarget = makeFramebuffer({ resolved.get() });
 	outputTarget = makeFramebuffer({ output.get() });
 	glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
@@ -415,20 +430,43 @@ cv::Mat packField(const cv::Mat &field, const cv::Mat &confidence, int radius)
 
 void GlRenderer::Impl::packFields(int radius)
 {
-	for (std::size_t i = 0; i < count; ++i)
+	const auto start = Clock::now();
+	// The vertex shader interpolates u, v (pixels) and the connectedness,
+	// whose error is about 2 |div| times the divergence's: hence a tighter
+	// bound on div. The confidence must match exactly.
+	const float tolerance = options.meshTolerance;
+	const cv::Vec4f bounds(tolerance, tolerance, tolerance / 8.0f, 0.0f);
+	const cv::Mat noConfidence;
+	for (std::size_t i = 0; i < count; ++i) {
+		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];
+		std::vector<cv::Mat> packed;
 		for (std::size_t j = 0; j < count; ++j) {
 			fields[i][j].reset();
 			const cv::Mat &f = hostFields[i][j];
 			if (f.empty() || (i == j) != layerMode)
 				continue;
-			const cv::Mat noConfidence;
-			fields[i][j] = uploadMat(
-			        packField(f,
-			                  hostConfidence.empty() ? noConfidence : hostConfidence[i],
-			                  radius),
-			        GL_RGBA32F, GL_RGBA, GL_FLOAT);
+			packed.push_back(packField(f, conf, radius));
+			fields[i][j] = uploadMat(packed.back(), GL_RGBA32F, GL_RGBA, GL_FLOAT);
 		}
+		// No field: the image shows as it is, weighted by its confidence.
+		if (packed.empty())
+			packed.push_back(packField(cv::Mat(size, CV_32FC2, cv::Scalar::all(0)),
+			                           conf, radius));
+		const std::vector<uint32_t> indices =
+		        meshIndices(size.width, size.height, packed, bounds, options.blockSize);
+		meshes[i].reset();
+		GLuint buffer = 0;
+		glGenBuffers(1, &buffer);
+		glBindVertexArray(vertexArray.get());
+		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffer);
+		glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)),
+		             indices.data(), GL_STATIC_DRAW);
+		glBindVertexArray(0);
+		meshes[i] = Buffer(buffer);
+		meshIndexCount[i] = indices.size();
+	}
 	packedRadius = radius;
+	timings.meshMs = millisecondsSince(start);
 }
 
 core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageList,
@@ -446,13 +484,13 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	layerMode = layers;
 	hostFields = fieldMatrix;
 	hostConfidence = confidenceList;
-	packFields(RenderOptions {}.connectednessRadius);
-	double meshMs = 0.0;
 	for (std::size_t i = 0; i < 4; ++i) {
 		images[i].reset();
 		confidence[i].reset();
 		meshes[i].reset();
 		meshIndexCount[i] = 0;
+		for (Texture &t : fields[i])
+			t.reset();
 		if (i >= count)
 			continue;
 		images[i] = uploadMat(imageList[i], GL_RGB8UI, GL_RGB_INTEGER, GL_UNSIGNED_BYTE);
@@ -460,26 +498,9 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 		confidence[i] = conf.empty() ? uploadMat(cv::Mat(size, CV_32F, cv::Scalar(1.0)),
 		                                         GL_R32F, GL_RED, GL_FLOAT)
 		                             : uploadMat(conf, GL_R32F, GL_RED, GL_FLOAT);
-		std::vector<cv::Mat> own;
-		for (std::size_t j = 0; j < count; ++j)
-			if (!fieldMatrix[i][j].empty() && (i == j) == layers)
-				own.push_back(fieldMatrix[i][j]);
-		const auto meshStart = Clock::now();
-		const std::vector<uint32_t> indices = meshIndices(
-		        size.width, size.height, own, options.meshTolerance, options.blockSize);
-		meshMs += millisecondsSince(meshStart);
-		GLuint buffer = 0;
-		glGenBuffers(1, &buffer);
-		glBindVertexArray(vertexArray.get());
-		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffer);
-		glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)),
-		             indices.data(), GL_STATIC_DRAW);
-		glBindVertexArray(0);
-		meshes[i] = Buffer(buffer);
-		meshIndexCount[i] = indices.size();
 	}
+	packFields(RenderOptions {}.connectednessRadius);
 	glFinish();
-	timings.meshMs = meshMs;
 	timings.uploadMs = millisecondsSince(start);
 	if (auto failure = glFailure("upload")) {
 		count = 0;
@@ -577,9 +598,14 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 		glUniform3f(uniform(mesh, "scales"), scales[0], scales[1], scales[2]);
 		glUniform2i(uniform(mesh, "size"), width, height);
 		glUniform1f(uniform(mesh, "minConnectedness"), renderOptions.minConnectedness);
+		glUniform1i(uniform(mesh, "zeroToOneDepth"), clipControl ? 1 : 0);
+		if (clipControl)
+			glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
 		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, meshes[i].get());
 		glDrawElements(GL_TRIANGLES, GLsizei(meshIndexCount[i]), GL_UNSIGNED_INT, nullptr);
 		glDisable(GL_DEPTH_TEST);
+		if (clipControl)
+			glClipControl(GL_LOWER_LEFT, GL_NEGATIVE_ONE_TO_ONE);
 
 		// 2. Into the blend.
 		glBindFramebuffer(GL_FRAMEBUFFER, blendTarget.get());
@@ -599,25 +625,34 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 		glDisable(GL_BLEND);
 	}
 
-	// 3. Normalise, fall back, feather, round.
-	glBindFramebuffer(GL_FRAMEBUFFER, outputTarget.get());
+	// 3. Normalise and fall back; 4. feather and round.
+	glBindFramebuffer(GL_FRAMEBUFFER,
+	                  renderOptions.feather ? resolvedTarget.get() : outputTarget.get());
 	glUseProgram(resolve.get());
 	bindTexture(0, blend.get());
-	bindTexture(1, marks.get());
 	glUniform1i(uniform(resolve, "blend"), 0);
-	glUniform1i(uniform(resolve, "marks"), 1);
 	float fallbackWeights[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
 	for (std::size_t i = 0; i < 4; ++i) {
 		const std::string name = "image" + std::to_string(i);
 		// Absent images: any bound integer texture, with weight 0.
-		bindTexture(GLuint(2 + i), images[i < count ? i : 0].get());
-		glUniform1i(uniform(resolve, name.c_str()), GLint(2 + i));
+		bindTexture(GLuint(1 + i), images[i < count ? i : 0].get());
+		glUniform1i(uniform(resolve, name.c_str()), GLint(1 + i));
 		if (i < count)
 			fallbackWeights[i] = weights[i];
 	}
 	glUniform4fv(uniform(resolve, "weights"), 1, fallbackWeights);
-	glUniform1i(uniform(resolve, "feather"), renderOptions.feather ? 1 : 0);
+	glUniform1i(uniform(resolve, "rounded"), renderOptions.feather ? 0 : 1);
 	glDrawArrays(GL_TRIANGLES, 0, 3);
+	if (renderOptions.feather) {
+		glBindFramebuffer(GL_FRAMEBUFFER, outputTarget.get());
+		glUseProgram(feather.get());
+		bindTexture(0, resolved.get());
+		glActiveTexture(GL_TEXTURE1);
+		glBindTexture(GL_TEXTURE_RECTANGLE, marks.get());
+		glUniform1i(uniform(feather, "colour"), 0);
+		glUniform1i(uniform(feather, "marks"), 1);
+		glDrawArrays(GL_TRIANGLES, 0, 3);
+	}
 
 	glBindFramebuffer(GL_FRAMEBUFFER, 0);
 	glBindVertexArray(0);

@@ -509,7 +509,7 @@ TEST_F(GlTest, AffineMotionNeedsFewTriangles)
 	const std::size_t fullCount = full->triangleCount(0);
 	EXPECT_EQ(fullCount, std::size_t(2 * 331 * 251));
 	std::printf("affine zoom: %zu of %zu triangles\n", simple->triangleCount(0), fullCount);
-	EXPECT_LT(simple->triangleCount(0) * 10, fullCount);
+	EXPECT_LT(simple->triangleCount(0) * 5, fullCount);
 	// A watertight simplified mesh covers every pixel the full one covers.
 	const Difference d = compare(*a, *b);
 	EXPECT_LT(d.mean, 0.05);
