@@ -1,7 +1,23 @@
 # SPDX-License-Identifier: Apache-2.0
 # Copyright (C) 2026 The Timeslice authors
 file(GLOB TS_APP_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(FILTER TS_APP_SRCS EXCLUDE REGEX "/view_main\\.cpp$")
 timeslice_add_executable(timeslice
   SRCS ${TS_APP_SRCS}
   LINK_LIBS timeslice_core timeslice_effects CLI11::CLI11 Threads::Threads)
 target_include_directories(timeslice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+
+# timeslice-view: the real-time GLFW viewer (needs an X server; tests run it
+# under xvfb-run).
+option(TS_ENABLE_VIEWER "Build timeslice-view (GLFW)" ON)
+find_package(glfw3 3.3 QUIET)
+if(TS_ENABLE_VIEWER AND glfw3_FOUND)
+  message(STATUS "timeslice-view: enabled (GLFW ${glfw3_VERSION})")
+  timeslice_add_executable(timeslice-view
+    SRCS ${CMAKE_CURRENT_SOURCE_DIR}/src/view_main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/cli_common.cpp
+    LINK_LIBS timeslice_core timeslice_effects CLI11::CLI11 Threads::Threads glfw OpenGL::OpenGL)
+  target_include_directories(timeslice-view PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_compile_definitions(timeslice-view PRIVATE GL_GLEXT_PROTOTYPES=1 GLFW_INCLUDE_NONE)
+else()
+  message(STATUS "timeslice-view: disabled (TS_ENABLE_VIEWER=${TS_ENABLE_VIEWER}, GLFW 3.3 found: ${glfw3_FOUND})")
+endif()

@@ -22,3 +22,8 @@ foreach(module core effects app)
       LINK_LIBS timeslice_core timeslice_effects timeslice_test_support)
   endforeach()
 endforeach()
+
+# Mesa (llvmpipe) leaks a little at exit, which LeakSanitizer would report:
+# the suites that create GL contexts run without leak detection.
+set_property(TEST effects/gl_renderer app/cli app/view APPEND PROPERTY
+  ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")

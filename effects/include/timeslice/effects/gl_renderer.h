@@ -20,13 +20,14 @@ namespace timeslice::effects {
 struct GlRendererOptions {
 	/// Mesh simplification, pixels. 0 draws the full per-pixel mesh of the
 	/// CPU reference, triangle for triangle. > 0: blocks of blockSize x
-	/// blockSize pixels whose fields are affine within this tolerance (and
-	/// whose confidence is constant) are drawn as a fan of a few triangles;
-	/// the output then differs from the reference by at most about
-	/// tolerance x the image gradient. Software GL (llvmpipe) spends its
-	/// time per triangle, so this is what makes real-time preview possible
-	/// there; GPUs gain at 4K.
-	float meshTolerance = 1.0f / 64.0f;
+	/// blockSize pixels whose fields are affine within this tolerance (their
+	/// divergence within tolerance / 8, their confidence constant) are drawn
+	/// as a fan of a few triangles; the output then moves by at most about
+	/// the tolerance. On RubberWhale with DIS fields 0.1 px keeps 40% of the
+	/// triangles and changes no pixel by more than 1 grey level (mean
+	/// 0.006). Software GL (llvmpipe) spends much of its time per triangle;
+	/// GPUs gain at 4K.
+	float meshTolerance = 0.1f;
 	/// Block size of the simplification, pixels; even, 2 to 64.
 	int blockSize = 8;
 

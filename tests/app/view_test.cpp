@@ -1,0 +1,95 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// timeslice-view, the GLFW real-time viewer, run under Xvfb as a script
+// would: --sweep draws frames from the first image to the last and quits.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "test_support.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct ShellRun {
+	int exitCode = -1;
+	std::string output;
+};
+
+ShellRun shell(const std::string &command)
+{
+	ShellRun run;
+	FILE *pipe = popen((command + " 2>&1").c_str(), "r");
+	if (!pipe)
+		return run;
+	char buf[4096];
+	std::size_t n;
+	while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0)
+		run.output.append(buf, n);
+	const int status = pclose(pipe);
+	run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+	return run;
+}
+
+class View : public timeslice::test::ScratchDirTest
+{
+protected:
+	void SetUp() override
+	{
+		ScratchDirTest::SetUp();
+		const char *bin = std::getenv("TIMESLICE_BIN");
+		viewer_ = fs::path(bin ? bin : ".") / "timeslice-view";
+		if (!fs::exists(viewer_))
+			GTEST_SKIP() << "timeslice-view not built (GLFW 3.3 missing)";
+		if (shell("command -v xvfb-run").exitCode != 0)
+			GTEST_SKIP() << "xvfb-run not installed: no X server for the GLFW window";
+		a_ = (dir_ / "a.png").string();
+		b_ = (dir_ / "b.png").string();
+		const cv::Mat a = timeslice::test::texturedImage(cv::Size(96, 72), 7);
+		cv::imwrite(a_, a);
+		cv::imwrite(b_, timeslice::test::sampleAlong(
+		                        a, timeslice::test::constantField(a.size(), 3.0f, -1.0f)));
+	}
+
+	ShellRun view(const std::string &args)
+	{
+		return shell("xvfb-run -a " + viewer_.string() + " " + args);
+	}
+
+	fs::path viewer_;
+	std::string a_, b_;
+};
+
+} // namespace
+
+TEST_F(View, SweepEndsOnTheLastImage)
+{
+	const std::string shot = (dir_ / "last.png").string();
+	const ShellRun run = view(a_ + " " + b_ + " --preset flow --sweep 6 --screenshot " + shot);
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	EXPECT_NE(run.output.find("6 frames drawn"), std::string::npos) << run.output;
+	// The last frame of the sweep has all the weight on b, unmoved: b itself.
+	const cv::Mat last = cv::imread(shot);
+	ASSERT_FALSE(last.empty()) << run.output;
+	EXPECT_EQ(cv::norm(last, cv::imread(b_), cv::NORM_INF), 0.0);
+}
+
+TEST_F(View, BadInputIsNamed)
+{
+	ShellRun run = view(a_ + " --sweep 2");
+	EXPECT_NE(run.exitCode, 0);
+	const std::string small = (dir_ / "small.png").string();
+	cv::imwrite(small, timeslice::test::texturedImage(cv::Size(40, 30), 1));
+	run = view(a_ + " " + small + " --sweep 2");
+	EXPECT_NE(run.exitCode, 0);
+	EXPECT_NE(run.output.find("small.png"), std::string::npos) << run.output;
+	run = view(a_ + " " + (dir_ / "missing.png").string() + " --sweep 2");
+	EXPECT_NE(run.exitCode, 0);
+	EXPECT_NE(run.output.find("missing.png"), std::string::npos) << run.output;
+}
