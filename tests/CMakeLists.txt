@@ -27,3 +27,12 @@ endforeach()
 # the suites that create GL contexts run without leak detection.
 set_property(TEST effects/gl_renderer app/cli app/view APPEND PROPERTY
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+
+# A shader file missing at build time stops the embedding step with its name.
+add_test(NAME effects/missing_shader
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/missing_shader.cpp
+          "-DSHADERS=${PROJECT_SOURCE_DIR}/shaders/mesh.vert\\;${PROJECT_SOURCE_DIR}/shaders/no_such_shader.frag"
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake)
+set_tests_properties(effects/missing_shader PROPERTIES
+  PASS_REGULAR_EXPRESSION "shader source [^ ]*no_such_shader.frag is missing"
+  LABELS effects)
