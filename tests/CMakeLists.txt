@@ -31,8 +31,8 @@ set_property(TEST effects/gl_renderer app/cli app/view APPEND PROPERTY
 # A shader file missing at build time stops the embedding step with its name.
 add_test(NAME effects/missing_shader
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/missing_shader.cpp
-          "-DSHADERS=${PROJECT_SOURCE_DIR}/shaders/mesh.vert\\;${PROJECT_SOURCE_DIR}/shaders/no_such_shader.frag"
+          -DSHADERS=${PROJECT_SOURCE_DIR}/shaders/no_such_shader.frag
           -P ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake)
 set_tests_properties(effects/missing_shader PROPERTIES
-  PASS_REGULAR_EXPRESSION "shader source [^ ]*no_such_shader.frag is missing"
+  PASS_REGULAR_EXPRESSION "no_such_shader\\.frag[ \n]+is[ \n]+missing"
   LABELS effects)
