@@ -476,6 +476,13 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	const auto start = Clock::now();
 	drawn = false;
 	const cv::Size newSize = imageList.front().size();
+	GLint maxSize = 0;
+	glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxSize);
+	if (newSize.width > maxSize || newSize.height > maxSize)
+		return invalid("GL renderer: images of " + std::to_string(newSize.width) + "x" +
+		               std::to_string(newSize.height) +
+		               " exceed this GL's texture limit of " + std::to_string(maxSize) +
+		               " pixels per side");
 	if (newSize != size || !output.get()) {
 		size = newSize;
 		allocateTargets();

@@ -485,6 +485,23 @@ TEST_F(GlTest, RejectsBadInput)
 	EXPECT_FALSE(GlRenderer::create(badMesh).has_value());
 }
 
+TEST_F(GlTest, TinyImagesMatchTheCpuReference)
+{
+	auto gl = renderer();
+	ASSERT_TRUE(gl);
+	for (const cv::Size size :
+	     { cv::Size(1, 1), cv::Size(2, 1), cv::Size(3, 5), cv::Size(17, 9) }) {
+		BlendInput input = syntheticViews(size, 2);
+		const float weights[] = { 0.4f, 0.6f };
+		ASSERT_TRUE(gl->setInput(input).has_value()) << size;
+		auto out = gl->render(weights);
+		ASSERT_TRUE(out.has_value()) << out.error().message;
+		auto cpu = interpolateImages(input, weights);
+		ASSERT_TRUE(cpu.has_value());
+		EXPECT_LE(cv::norm(*out, *cpu, cv::NORM_INF), 1.0) << size;
+	}
+}
+
 TEST_F(GlTest, AffineMotionNeedsFewTriangles)
 {
 	const cv::Size size(330, 250);
