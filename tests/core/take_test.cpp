@@ -1,0 +1,255 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The take format: round trip, repair after a killed writer (torn journal
+// record, torn frame, stale manifest), and clear errors for unreadable takes.
+#include "timeslice/core/take.h"
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+#include <unistd.h>
+
+#include "test_support.h"
+
+namespace fs = std::filesystem;
+using namespace timeslice::core;
+
+namespace {
+
+TakeManifest twoCameras()
+{
+	TakeManifest m;
+	m.name = "t";
+	m.startTimeUtc = "2026-12-12T16:00:00Z";
+	m.rigSnapshot = "version: 1\n";
+	TakeCamera a;
+	a.id = "a";
+	a.backend = "virtual";
+	a.format = PixelFormat::BayerRggb8;
+	a.width = 8;
+	a.height = 6;
+	a.rate = 30;
+	TakeCamera b = a;
+	b.id = "b";
+	b.format = PixelFormat::Bgr8;
+	m.cameras = { a, b };
+	return m;
+}
+
+std::vector<std::uint8_t> pattern(std::size_t size, std::uint64_t seq, int cam)
+{
+	std::vector<std::uint8_t> v(size);
+	for (std::size_t i = 0; i < size; ++i)
+		v[i] = static_cast<std::uint8_t>(i * 7 + seq * 13 +
+		                                 static_cast<std::uint64_t>(cam) * 101);
+	return v;
+}
+
+class Take : public timeslice::test::ScratchDirTest
+{
+protected:
+	/// Writes \p n frames per camera (sequence 10, 11, 13, ...: one gap after
+	/// 11) and one dropped frame on camera b; leaves the manifest as created
+	/// unless \p finish.
+	void record(int n, bool finish)
+	{
+		TakeManifest m = twoCameras();
+		auto writer = TakeWriter::create(take_, m);
+		ASSERT_TRUE(writer) << writer.error().message;
+		for (int c = 0; c < 2; ++c) {
+			const auto &cam = m.cameras[static_cast<std::size_t>(c)];
+			const std::size_t size = frameBytes(cam.format, cam.width, cam.height);
+			for (int i = 0; i < n; ++i) {
+				const std::uint64_t seq =
+				        10 + static_cast<std::uint64_t>(i) + (i >= 2 ? 1 : 0);
+				auto data = pattern(size, seq, c);
+				ASSERT_TRUE((*writer)
+				                    ->camera(static_cast<std::size_t>(c))
+				                    .writeFrame(seq, 1000 * i, 2000 * i,
+				                                data.data(), size));
+			}
+		}
+		ASSERT_TRUE((*writer)->camera(1).recordDropped(100, 5, 6));
+		if (finish) {
+			m.complete = true;
+			m.stopReason = "duration";
+			// Statistics as the recorder keeps them: those of the journals.
+			auto reader = TakeReader::open(take_, { .repair = false });
+			ASSERT_TRUE(reader);
+			m.cameras = reader->manifest().cameras;
+			ASSERT_TRUE((*writer)->writeManifest(m));
+		}
+	}
+	fs::path take_;
+
+	void SetUp() override
+	{
+		ScratchDirTest::SetUp();
+		take_ = dir_ / "take";
+	}
+};
+
+} // namespace
+
+TEST(PixelFormat, NamesRoundTripAndSizes)
+{
+	for (auto f : { PixelFormat::Mono8, PixelFormat::Bgr8, PixelFormat::BayerRggb8 }) {
+		auto parsed = parsePixelFormat(pixelFormatName(f));
+		ASSERT_TRUE(parsed);
+		EXPECT_EQ(*parsed, f);
+	}
+	EXPECT_FALSE(parsePixelFormat("yuv420"));
+	EXPECT_EQ(frameBytes(PixelFormat::Bgr8, 4, 2), 24u);
+	EXPECT_EQ(frameBytes(PixelFormat::BayerRggb8, 4, 2), 8u);
+}
+
+TEST(PixelFormat, BayerRggbDemosaicsToTheRightColours)
+{
+	// A pure red scene seen through an RGGB filter: only the (even, even)
+	// sites see light.
+	cv::Mat raw(8, 8, CV_8UC1, cv::Scalar(0));
+	for (int y = 0; y < 8; y += 2)
+		for (int x = 0; x < 8; x += 2)
+			raw.at<std::uint8_t>(y, x) = 200;
+	const cv::Mat bgr = frameToBgr(PixelFormat::BayerRggb8, raw);
+	const cv::Vec3b centre = bgr.at<cv::Vec3b>(4, 4);
+	EXPECT_GT(centre[2], 150);
+	EXPECT_LT(centre[0], 20);
+	EXPECT_LT(centre[1], 20);
+}
+
+TEST_F(Take, RoundTripIsBitExactAndKeepsStatistics)
+{
+	record(5, true);
+	auto reader = TakeReader::open(take_);
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_TRUE(reader->repairNote().empty()) << reader->repairNote();
+	EXPECT_TRUE(reader->manifest().complete);
+	ASSERT_EQ(reader->manifest().cameras.size(), 2u);
+	for (std::size_t c = 0; c < 2; ++c) {
+		const auto &cam = reader->manifest().cameras[c];
+		EXPECT_EQ(cam.frames, 5u);
+		// Camera b's dropped frame 100 follows 15: 84 more frames skipped.
+		EXPECT_EQ(cam.sequenceGaps, c == 0 ? 1u : 1u + 84u);
+		EXPECT_EQ(cam.firstSequence, 10u);
+		EXPECT_EQ(cam.lastSequence, 15u);
+		const auto frames = reader->frames(c);
+		ASSERT_EQ(frames.size(), 5u);
+		for (const auto &r : frames) {
+			auto data = reader->readFrame(c, r);
+			ASSERT_TRUE(data);
+			EXPECT_EQ(*data, pattern(r.size, r.sequence, static_cast<int>(c)));
+		}
+	}
+	EXPECT_EQ(reader->manifest().cameras[1].dropped, 1u);
+	auto idx = reader->cameraIndex("b");
+	ASSERT_TRUE(idx);
+	EXPECT_EQ(*idx, 1u);
+	EXPECT_FALSE(reader->cameraIndex("zz"));
+}
+
+TEST_F(Take, NeverOverwritesAnExistingFolder)
+{
+	fs::create_directories(take_);
+	std::ofstream(take_ / "keep.txt") << "x";
+	auto writer = TakeWriter::create(take_, twoCameras());
+	ASSERT_FALSE(writer);
+	EXPECT_NE(writer.error().message.find(take_.string()), std::string::npos);
+	EXPECT_TRUE(fs::exists(take_ / "keep.txt"));
+	EXPECT_FALSE(fs::exists(take_ / "manifest.json"));
+}
+
+TEST_F(Take, RejectsDuplicateAndUnsafeCameraIds)
+{
+	TakeManifest m = twoCameras();
+	m.cameras[1].id = "a";
+	EXPECT_FALSE(TakeWriter::create(take_, m));
+	m.cameras[1].id = "../x";
+	EXPECT_FALSE(TakeWriter::create(take_, m));
+	EXPECT_FALSE(fs::exists(take_));
+}
+
+TEST_F(Take, RepairsTheManifestOfAKilledWriter)
+{
+	record(4, false);
+	// A killed writer: half a journal record and half a frame at the ends.
+	{
+		std::ofstream j(journalPath(take_, "a"), std::ios::binary | std::ios::app);
+		j.write("\x01\x00\x00\x00garbage", 11);
+		std::ofstream f(framesPath(take_, "a"), std::ios::binary | std::ios::app);
+		f.write("torn", 4);
+	}
+	auto reader = TakeReader::open(take_);
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_FALSE(reader->repairNote().empty());
+	const auto &m = reader->manifest();
+	EXPECT_TRUE(m.repaired);
+	EXPECT_FALSE(m.complete);
+	EXPECT_EQ(m.cameras[0].frames, 4u);
+	EXPECT_EQ(m.cameras[1].frames, 4u);
+	EXPECT_EQ(m.cameras[1].dropped, 1u);
+	EXPECT_EQ(fs::file_size(framesPath(take_, "a")), 4u * 48u);
+	// The repair was written: a second open needs none, and reads the same.
+	auto again = TakeReader::open(take_);
+	ASSERT_TRUE(again);
+	EXPECT_TRUE(again->repairNote().empty()) << again->repairNote();
+	EXPECT_EQ(again->manifest().cameras[0].frames, 4u);
+	for (const auto &r : again->frames(0)) {
+		auto data = again->readFrame(0, r);
+		ASSERT_TRUE(data);
+		EXPECT_EQ(*data, pattern(r.size, r.sequence, 0));
+	}
+}
+
+TEST_F(Take, DropsAJournalRecordWhoseFrameIsCut)
+{
+	record(3, true);
+	// The last frame's bytes lost half their length (its record survived).
+	const auto size = fs::file_size(framesPath(take_, "b"));
+	fs::resize_file(framesPath(take_, "b"), size - 10);
+	auto reader = TakeReader::open(take_, { .repair = false });
+	ASSERT_TRUE(reader);
+	EXPECT_EQ(reader->manifest().cameras[1].frames, 2u);
+	EXPECT_FALSE(reader->repairNote().empty());
+	// Without repair nothing was written.
+	EXPECT_EQ(fs::file_size(framesPath(take_, "b")), size - 10);
+}
+
+TEST_F(Take, UnreadableTakesNameTheFile)
+{
+	auto missing = TakeReader::open(dir_ / "nope");
+	ASSERT_FALSE(missing);
+	EXPECT_EQ(missing.error().code, ErrorCode::NotFound);
+	EXPECT_NE(missing.error().message.find("nope"), std::string::npos);
+
+	record(2, true);
+	std::ofstream(journalPath(take_, "b"), std::ios::binary | std::ios::trunc)
+	        << "not a journal";
+	auto badJournal = TakeReader::open(take_);
+	ASSERT_FALSE(badJournal);
+	EXPECT_EQ(badJournal.error().code, ErrorCode::InvalidData);
+	EXPECT_NE(badJournal.error().message.find(journalPath(take_, "b").string()),
+	          std::string::npos)
+	        << badJournal.error().message;
+
+	std::ofstream(take_ / "manifest.json", std::ios::trunc) << "{ \"format\": ";
+	auto badJson = TakeReader::open(take_);
+	ASSERT_FALSE(badJson);
+	EXPECT_NE(badJson.error().message.find("manifest.json"), std::string::npos);
+
+	std::ofstream(take_ / "manifest.json", std::ios::trunc)
+	        << R"({"format": "timeslice-take", "version": 99, "cameras": []})";
+	auto future = TakeReader::open(take_);
+	ASSERT_FALSE(future);
+	EXPECT_NE(future.error().message.find("version 99"), std::string::npos);
+
+	fs::remove(take_ / "manifest.json");
+	auto noManifest = TakeReader::open(take_);
+	ASSERT_FALSE(noManifest);
+	EXPECT_NE(noManifest.error().message.find("manifest.json"), std::string::npos);
+}
