@@ -24,6 +24,18 @@ find_package(OpenImageIO REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+# Capture backends: AUTO builds each one whose library is found; ON requires it.
+set(TS_ENABLE_FFMPEG AUTO CACHE STRING "file capture backend through FFmpeg (AUTO, ON, OFF)")
+if(NOT TS_ENABLE_FFMPEG STREQUAL "OFF")
+  pkg_check_modules(TS_FFMPEG IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
+endif()
+set(TS_HAVE_FFMPEG ${TS_FFMPEG_FOUND})
+if(TS_ENABLE_FFMPEG STREQUAL "ON" AND NOT TS_HAVE_FFMPEG)
+  message(FATAL_ERROR "TS_ENABLE_FFMPEG=ON but FFmpeg's libraries were not found")
+endif()
+message(STATUS "FFmpeg (file backend): ${TS_HAVE_FFMPEG}")
 
 # OpenCV 4.6's CMake config exports plain include directories; mark them as
 # system headers so their -Wdeprecated-enum-enum-conversion warnings under
@@ -34,6 +46,7 @@ target_link_libraries(timeslice_opencv INTERFACE ${OpenCV_LIBS})
 
 add_subdirectory(core)
 add_subdirectory(effects)
+add_subdirectory(capture)
 add_subdirectory(app)
 
 if(TS_BUILD_TESTS)

@@ -1,0 +1,475 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/capture/virtual_scene.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <numbers>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+
+namespace timeslice::capture {
+
+namespace {
+
+constexpr double kBackgroundZ = 10.0; // metres
+constexpr double kBackgroundHalfW = 14.0;
+constexpr double kBackgroundHalfH = 8.0;
+const cv::Scalar kSky(90, 70, 50);
+
+std::uint64_t splitmix(std::uint64_t x)
+{
+	x += 0x9e3779b97f4a7c15ull;
+	x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+	x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+	return x ^ (x >> 31);
+}
+
+/// Smooth colour noise plus sharp-edged shapes: texture every matcher can lock onto.
+cv::Mat makeTexture(cv::Size size, std::uint64_t seed, int shapes, int cell)
+{
+	cv::RNG rng(seed);
+	cv::Mat noise(size.height / cell + 2, size.width / cell + 2, CV_8UC3);
+	rng.fill(noise, cv::RNG::UNIFORM, cv::Scalar::all(30), cv::Scalar::all(225));
+	cv::Mat image;
+	cv::resize(noise, image, size, 0, 0, cv::INTER_CUBIC);
+	for (int i = 0; i < shapes; ++i) {
+		const cv::Scalar colour(rng.uniform(0, 255), rng.uniform(0, 255),
+		                        rng.uniform(0, 255));
+		const cv::Point c(rng.uniform(0, size.width), rng.uniform(0, size.height));
+		const int r = rng.uniform(size.width / 40 + 3, size.width / 10 + 6);
+		if (i % 3 == 0)
+			cv::circle(image, c, r, colour, cv::FILLED, cv::LINE_AA);
+		else if (i % 3 == 1)
+			cv::rectangle(image, c - cv::Point(r, r / 2), c + cv::Point(r, r / 2),
+			              colour, cv::FILLED);
+		else
+			cv::line(image, c - cv::Point(r, -r), c + cv::Point(r, -r), colour, 3,
+			         cv::LINE_AA);
+	}
+	return image;
+}
+
+struct Panel {
+	cv::Mat texture;
+	double halfW = 0.5, halfH = 0.5; // metres
+	double ampX = 0, periodX = 1, phaseX = 0;
+	double baseZ = 4, ampZ = 0, periodZ = 1, phaseZ = 0;
+	double y = 0;
+};
+
+} // namespace
+
+struct VirtualScene::Data {
+	cv::Mat background;
+	std::vector<Panel> panels;
+};
+
+namespace {
+
+std::shared_ptr<const VirtualScene::Data> buildScene(const VirtualSceneOptions &options)
+{
+	// Scenes are shared by every camera of a process with the same settings:
+	// the textures are the expensive part and are never changed.
+	static std::mutex mutex;
+	static std::map<std::pair<std::uint64_t, int>, std::weak_ptr<const VirtualScene::Data>>
+	        cache;
+	const std::lock_guard lock(mutex);
+	const auto key = std::make_pair(options.seed, options.objects);
+	if (auto existing = cache[key].lock())
+		return existing;
+	auto data = std::make_shared<VirtualScene::Data>();
+	data->background = makeTexture(cv::Size(2048, 1170), options.seed, 60, 24);
+	cv::RNG rng(splitmix(options.seed));
+	for (int k = 0; k < options.objects; ++k) {
+		Panel p;
+		p.texture = makeTexture(cv::Size(384, 384), splitmix(options.seed + 101 * (k + 1)),
+		                        14, 12);
+		// A bright frame makes each panel's silhouette (and so occlusions) obvious.
+		cv::rectangle(p.texture, cv::Rect(0, 0, 384, 384), cv::Scalar(240, 240, 240), 10);
+		p.halfW = rng.uniform(0.35, 0.6);
+		p.halfH = rng.uniform(0.3, 0.55);
+		// Panels sweep across one another at different depths, and their
+		// depths cross too, so which one is in front changes over time.
+		p.ampX = rng.uniform(0.8, 1.6);
+		p.periodX = rng.uniform(3.0, 6.0);
+		p.phaseX = rng.uniform(0.0, 2 * std::numbers::pi);
+		p.baseZ = 3.2 + 0.5 * k;
+		p.ampZ = rng.uniform(0.6, 1.1);
+		p.periodZ = rng.uniform(2.5, 5.0);
+		p.phaseZ = rng.uniform(0.0, 2 * std::numbers::pi);
+		p.y = -0.5 + 1.0 * (k % 3) / 2.0 + rng.uniform(-0.1, 0.1);
+		data->panels.push_back(std::move(p));
+	}
+	cache[key] = data;
+	return data;
+}
+
+cv::Vec3d panelCentre(const Panel &p, double t)
+{
+	const double x = p.ampX * std::sin(2 * std::numbers::pi * t / p.periodX + p.phaseX);
+	const double z =
+	        p.baseZ + p.ampZ * std::sin(2 * std::numbers::pi * t / p.periodZ + p.phaseZ);
+	return { x, p.y, z };
+}
+
+/// Homography from texture pixels of a plane (centre, half extents along
+/// world x and y, facing -z) to image pixels of the view.
+cv::Matx33d planeToImage(const VirtualView &view, const cv::Vec3d &centre, double halfW,
+                         double halfH, cv::Size texture)
+{
+	cv::Matx33d camFromWorld;
+	cv::Vec3d eye;
+	view.pose(camFromWorld, eye);
+	const double f = view.size.width;
+	const cv::Matx33d k(f, 0, view.size.width / 2.0, 0, f, view.size.height / 2.0, 0, 0, 1);
+	const double su = 2 * halfW / texture.width;
+	const double sv = 2 * halfH / texture.height;
+	const cv::Vec3d origin = centre - cv::Vec3d(halfW, halfH, 0) - eye;
+	const cv::Matx33d plane(su, 0, origin[0], 0, sv, origin[1], 0, 0, origin[2]);
+	return k * camFromWorld * plane;
+}
+
+/// Image-space bounding box of \p texture drawn through \p h, clipped to
+/// \p size; empty when the plane is (partly) behind the camera or off-image.
+cv::Rect projectedBox(const cv::Mat &texture, const cv::Matx33d &h, cv::Size size)
+{
+	const std::array<cv::Vec3d, 4> corners = { cv::Vec3d(0, 0, 1),
+		                                   cv::Vec3d(texture.cols, 0, 1),
+		                                   cv::Vec3d(texture.cols, texture.rows, 1),
+		                                   cv::Vec3d(0, texture.rows, 1) };
+	double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+	for (const auto &c : corners) {
+		const cv::Vec3d p = h * c;
+		if (p[2] <= 1e-6)
+			return {};
+		x0 = std::min(x0, p[0] / p[2]);
+		y0 = std::min(y0, p[1] / p[2]);
+		x1 = std::max(x1, p[0] / p[2]);
+		y1 = std::max(y1, p[1] / p[2]);
+	}
+	const double lim = 1e7; // keeps the int conversion defined for near-degenerate views
+	x0 = std::clamp(x0, -lim, lim);
+	y0 = std::clamp(y0, -lim, lim);
+	x1 = std::clamp(x1, -lim, lim);
+	y1 = std::clamp(y1, -lim, lim);
+	return cv::Rect(cv::Point(static_cast<int>(std::floor(x0)),
+	                          static_cast<int>(std::floor(y0))),
+	                cv::Point(static_cast<int>(std::ceil(x1)) + 1,
+	                          static_cast<int>(std::ceil(y1)) + 1)) &
+	       cv::Rect(0, 0, size.width, size.height);
+}
+
+/// Draws \p texture through \p h into the \p box of \p dst (transparent
+/// outside the texture, or filled with the sky colour when \p opaque).
+void drawPlane(cv::Mat &dst, const cv::Mat &texture, const cv::Matx33d &h, cv::Rect box,
+               bool opaque)
+{
+	if (box.empty())
+		return;
+	const cv::Matx33d shift(1, 0, -box.x, 0, 1, -box.y, 0, 0, 1);
+	cv::Mat roi = dst(box);
+	cv::warpPerspective(texture, roi, cv::Mat(shift * h), box.size(), cv::INTER_LINEAR,
+	                    opaque ? cv::BORDER_CONSTANT : cv::BORDER_TRANSPARENT, kSky);
+}
+
+bool sameView(const VirtualView &a, const VirtualView &b)
+{
+	return a.layout == b.layout && a.position == b.position && a.angleDeg == b.angleDeg &&
+	       a.stepDeg == b.stepDeg && a.radiusM == b.radiusM && a.spacingM == b.spacingM &&
+	       a.size == b.size && a.brightness == b.brightness;
+}
+
+std::array<std::uint8_t, 256> brightnessLut(double brightness)
+{
+	std::array<std::uint8_t, 256> lut {};
+	for (int v = 0; v < 256; ++v)
+		lut[static_cast<std::size_t>(v)] =
+		        cv::saturate_cast<std::uint8_t>(std::lround(v * brightness));
+	return lut;
+}
+
+} // namespace
+
+void VirtualView::pose(cv::Matx33d &camFromWorld, cv::Vec3d &centreInWorld) const
+{
+	if (layout == RigLayout::Line) {
+		camFromWorld = cv::Matx33d::eye();
+		centreInWorld = cv::Vec3d(position * spacingM, 0, 0);
+		return;
+	}
+	const double theta = (angleDeg ? *angleDeg : position * stepDeg) * std::numbers::pi / 180.0;
+	// On a circle of radius r around the pivot (0, 0, r), looking at it.
+	centreInWorld =
+	        cv::Vec3d(radiusM * std::sin(theta), 0, radiusM - radiusM * std::cos(theta));
+	const double c = std::cos(theta), s = std::sin(theta);
+	camFromWorld = cv::Matx33d(c, 0, s, 0, 1, 0, -s, 0, c);
+}
+
+VirtualScene::VirtualScene(const VirtualSceneOptions &options) : data_(buildScene(options))
+{}
+
+int VirtualScene::objectCount() const
+{
+	return static_cast<int>(data_->panels.size());
+}
+
+cv::Vec3d VirtualScene::objectCentre(int index, double timeS) const
+{
+	return panelCentre(data_->panels[static_cast<std::size_t>(index)], timeS);
+}
+
+namespace {
+
+/// Converts \p box of \p bgr into \p format at the same place in \p out
+/// (rows of \p width samples). \p box has even x and y for Bayer.
+void convertRegion(const cv::Mat &bgr, cv::Rect box, PixelFormat format,
+                   const std::array<std::uint8_t, 256> &lut, bool identity, std::uint8_t *out,
+                   int width)
+{
+	const cv::Mat lutMat(1, 256, CV_8U, const_cast<std::uint8_t *>(lut.data()));
+	switch (format) {
+	case PixelFormat::Bgr8: {
+		cv::Mat dst = core::frameMat(format, width, bgr.rows, out)(box);
+		if (identity)
+			bgr(box).copyTo(dst);
+		else
+			cv::LUT(bgr(box), lutMat, dst);
+		break;
+	}
+	case PixelFormat::Mono8: {
+		cv::Mat dst = core::frameMat(format, width, bgr.rows, out)(box);
+		cv::cvtColor(bgr(box), dst, cv::COLOR_BGR2GRAY);
+		if (!identity)
+			cv::LUT(dst, lutMat, dst);
+		break;
+	}
+	case PixelFormat::BayerRggb8:
+		// RGGB: even rows R G R G ..., odd rows G B G B ...
+		for (int y = box.y; y < box.y + box.height; ++y) {
+			const std::uint8_t *src = bgr.ptr<std::uint8_t>(y);
+			std::uint8_t *row =
+			        out + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+			const int even = (y % 2 == 0) ? 2 : 1; // channel sampled at even x
+			const int odd = (y % 2 == 0) ? 1 : 0; // and at odd x
+			for (int x = box.x; x + 1 < box.x + box.width; x += 2) {
+				row[x] = lut[src[3 * x + even]];
+				row[x + 1] = lut[src[3 * x + 3 + odd]];
+			}
+		}
+		break;
+	}
+}
+
+} // namespace
+
+void VirtualScene::render(const VirtualView &view, double timeS, PixelFormat format,
+                          std::uint8_t *out, VirtualRenderCache &cache) const
+{
+	const cv::Size size = view.size;
+	const auto lut = brightnessLut(view.brightness);
+	const bool identity = view.brightness == 1.0;
+	const cv::Rect all(0, 0, size.width, size.height);
+	// The background and the cameras do not move: render it once per view.
+	if (!cache.valid_ || !sameView(cache.view_, view) || cache.format_ != format) {
+		cache.backgroundBgr_.create(size, CV_8UC3);
+		drawPlane(cache.backgroundBgr_, data_->background,
+		          planeToImage(view, cv::Vec3d(0, 0, kBackgroundZ), kBackgroundHalfW,
+		                       kBackgroundHalfH, data_->background.size()),
+		          all, true);
+		cache.backgroundOut_.resize(core::frameBytes(format, size.width, size.height));
+		convertRegion(cache.backgroundBgr_, all, format, lut, identity,
+		              cache.backgroundOut_.data(), size.width);
+		cache.backgroundBgr_.copyTo(cache.bgr_);
+		cache.view_ = view;
+		cache.format_ = format;
+		cache.valid_ = true;
+	}
+
+	// Painter's algorithm in the camera's depth: farthest panel first.
+	cv::Matx33d camFromWorld;
+	cv::Vec3d eye;
+	view.pose(camFromWorld, eye);
+	struct Draw {
+		double depth;
+		int index;
+		cv::Matx33d h;
+		cv::Rect box;
+	};
+	std::vector<Draw> draws;
+	cv::Rect dirty;
+	for (int k = 0; k < objectCount(); ++k) {
+		const Panel &p = data_->panels[static_cast<std::size_t>(k)];
+		const cv::Vec3d centre = objectCentre(k, timeS);
+		const cv::Matx33d h =
+		        planeToImage(view, centre, p.halfW, p.halfH, p.texture.size());
+		const cv::Rect box = projectedBox(p.texture, h, size);
+		if (box.empty())
+			continue;
+		draws.push_back(Draw { (camFromWorld * (centre - eye))[2], k, h, box });
+		dirty = dirty.empty() ? box : (dirty | box);
+	}
+	std::sort(draws.begin(), draws.end(), [](const Draw &a, const Draw &b) {
+		return a.depth > b.depth || (a.depth == b.depth && a.index < b.index);
+	});
+	std::memcpy(out, cache.backgroundOut_.data(), cache.backgroundOut_.size());
+	if (dirty.empty())
+		return;
+	// Only the panels' region changes: redo it from the background up.
+	if (format == PixelFormat::BayerRggb8) {
+		const int x0 = dirty.x & ~1, y0 = dirty.y & ~1;
+		dirty = cv::Rect(x0, y0, dirty.x + dirty.width - x0, dirty.y + dirty.height - y0) &
+		        all;
+	}
+	cache.backgroundBgr_(dirty).copyTo(cache.bgr_(dirty));
+	for (const auto &d : draws) {
+		const Panel &p = data_->panels[static_cast<std::size_t>(d.index)];
+		drawPlane(cache.bgr_, p.texture, d.h, d.box, false);
+	}
+	convertRegion(cache.bgr_, dirty, format, lut, identity, out, size.width);
+}
+
+cv::Mat VirtualScene::renderBgr(const VirtualView &view, double timeS) const
+{
+	cv::Mat out(view.size, CV_8UC3);
+	VirtualRenderCache cache;
+	render(view, timeS, PixelFormat::Bgr8, out.data, cache);
+	return out;
+}
+
+double VirtualTiming::timeOf(std::uint64_t sequence) const
+{
+	double jitter = 0;
+	if (jitterS > 0) {
+		const std::uint64_t bits = splitmix(seed ^ splitmix(sequence));
+		const double u = static_cast<double>(bits >> 11) * 0x1.0p-53; // [0, 1)
+		jitter = (2 * u - 1) * jitterS;
+	}
+	return startOffsetS + static_cast<double>(sequence) / rate + jitter;
+}
+
+std::int64_t VirtualTiming::deviceNsOf(std::uint64_t sequence) const
+{
+	return static_cast<std::int64_t>(std::llround(timeOf(sequence) * 1e9));
+}
+
+std::uint64_t VirtualCameraSettings::sequenceOf(std::uint64_t index) const
+{
+	return skipEvery == 0 ? index : index + index / skipEvery;
+}
+
+Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
+{
+	static const std::set<std::string> known = { "seed",       "objects",         "layout",
+		                                     "step_deg",   "radius_m",        "spacing_m",
+		                                     "paced",      "start_offset_ms", "jitter_us",
+		                                     "fail_after", "skip_every" };
+	for (const auto &[key, value] : config.options)
+		if (!known.contains(key)) {
+			std::string list;
+			for (const auto &k : known)
+				list += (list.empty() ? "" : ", ") + k;
+			return core::makeError(ErrorCode::InvalidArgument,
+			                       config.locate("options." + key).prefix() +
+			                               "camera '" + config.id +
+			                               "': unknown virtual option '" + key +
+			                               "' (known: " + list + ")");
+		}
+	auto bad = [&](const std::string &key, const std::string &what) {
+		return core::makeError(ErrorCode::InvalidArgument,
+		                       config.locate("options." + key).prefix() + "camera '" +
+		                               config.id + "': " + what);
+	};
+	VirtualCameraSettings s;
+	s.format = config.format;
+	s.view.size = cv::Size(config.width, config.height);
+	s.view.position = config.position;
+	s.view.angleDeg = config.angleDeg;
+	s.view.brightness = (config.exposureUs > 0 ? config.exposureUs / 10000.0 : 1.0) *
+	                    (config.gain > 0 ? std::pow(10.0, config.gain / 20.0) : 1.0);
+	double seed = 7, objects = 4, offsetMs = 0, jitterUs = 0, failAfter = 0, skipEvery = 0;
+	struct NumberOption {
+		const char *key;
+		double *value;
+		double lo, hi;
+	};
+	const NumberOption numbers[] = {
+		{ "seed", &seed, 0, 4294967295.0 },
+		{ "objects", &objects, 0, 8 },
+		{ "step_deg", &s.view.stepDeg, -45, 45 },
+		{ "radius_m", &s.view.radiusM, 0.5, 100 },
+		{ "spacing_m", &s.view.spacingM, -10, 10 },
+		{ "start_offset_ms", &offsetMs, -1e6, 1e6 },
+		{ "jitter_us", &jitterUs, 0, 1e6 },
+		{ "fail_after", &failAfter, 0, 1e12 },
+		{ "skip_every", &skipEvery, 0, 1e12 },
+	};
+	for (const auto &n : numbers) {
+		auto v = config.numberOption(n.key, *n.value);
+		if (!v)
+			return std::unexpected(v.error());
+		if (!(*v >= n.lo && *v <= n.hi))
+			return bad(n.key, std::string("option ") + n.key + " = " +
+			                          std::to_string(*v) + " is out of range (" +
+			                          std::to_string(n.lo) + ".." +
+			                          std::to_string(n.hi) + ")");
+		*n.value = *v;
+	}
+	if (const auto it = config.options.find("layout"); it != config.options.end()) {
+		if (it->second == "arc")
+			s.view.layout = RigLayout::Arc;
+		else if (it->second == "line")
+			s.view.layout = RigLayout::Line;
+		else
+			return bad("layout", "layout '" + it->second + "' is unknown (arc, line)");
+	}
+	if (const auto it = config.options.find("paced"); it != config.options.end()) {
+		if (it->second == "true")
+			s.paced = true;
+		else if (it->second == "false")
+			s.paced = false;
+		else
+			return bad("paced",
+			           "paced must be true or false, not '" + it->second + "'");
+	}
+	s.scene.seed = static_cast<std::uint64_t>(seed);
+	s.scene.objects = static_cast<int>(objects);
+	s.timing.rate = config.rate;
+	s.timing.startOffsetS = offsetMs / 1000.0;
+	s.timing.jitterS = jitterUs / 1e6;
+	// Each camera jitters differently, reproducibly: from the scene seed and its id.
+	std::uint64_t idHash = 1469598103934665603ull;
+	for (unsigned char c : config.id)
+		idHash = (idHash ^ c) * 1099511628211ull;
+	s.timing.seed = splitmix(s.scene.seed ^ idHash);
+	if (config.rate > 0 && s.timing.jitterS >= 0.5 / config.rate)
+		return bad("jitter_us", "jitter of " + std::to_string(jitterUs) +
+		                                " us would reorder frames at " +
+		                                std::to_string(config.rate) +
+		                                " frames/s (keep it under half a frame interval)");
+	s.failAfter = static_cast<std::uint64_t>(failAfter);
+	s.skipEvery = static_cast<std::uint64_t>(skipEvery);
+	return s;
+}
+
+Result<std::vector<std::uint8_t>> virtualFrameBytes(const CameraConfig &config,
+                                                    std::uint64_t sequence)
+{
+	auto settings = virtualSettings(config);
+	if (!settings)
+		return std::unexpected(settings.error());
+	const VirtualScene scene(settings->scene);
+	std::vector<std::uint8_t> bytes(
+	        core::frameBytes(config.format, config.width, config.height));
+	VirtualRenderCache cache;
+	scene.render(settings->view, settings->timing.timeOf(sequence), config.format, bytes.data(),
+	             cache);
+	return bytes;
+}
+
+} // namespace timeslice::capture

@@ -1,0 +1,141 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The virtual backend's world: a procedurally textured scene with objects
+// moving in depth and across each other, seen by pinhole cameras on an arc
+// or a line. It renders the exact image for any camera position and time,
+// so it is the ground truth for space-time interpolation, and it tells which
+// bytes a virtual camera delivers for any frame number.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "timeslice/capture/source.h"
+
+namespace timeslice::capture {
+
+/// \brief How cameras are placed along a virtual rig.
+enum class RigLayout {
+	Arc, ///< On a circle around a pivot, each looking at the pivot.
+	Line, ///< On a straight line (world x), all looking along +z.
+};
+
+/// \brief Scene settings; the same seed gives the same scene in every camera.
+struct VirtualSceneOptions {
+	std::uint64_t seed = 7; ///< Textures and motion.
+	int objects = 4; ///< Textured panels moving in front of the background (0..8).
+};
+
+/// \brief A viewpoint on the rig. World frame: metres, x right, y down, z
+/// forward; camera 0 of a rig sits at the origin looking along +z.
+struct VirtualView {
+	RigLayout layout = RigLayout::Arc;
+	double position = 0; ///< Rig coordinate s (camera index, may be fractional).
+	std::optional<double> angleDeg; ///< Arc angle; overrides position * stepDeg.
+	double stepDeg = 5; ///< Arc: degrees between neighbouring indices.
+	double radiusM = 4; ///< Arc: distance from the camera to the pivot.
+	double spacingM = 0.1; ///< Line: metres between neighbouring indices.
+	cv::Size size { 640, 480 }; ///< Image size in pixels; focal length = width.
+	double brightness = 1; ///< Exposure x gain relative to the nominal 10 ms, 0 dB.
+
+	/// \brief Rotation camFromWorld and centre (in world) of this view.
+	void pose(cv::Matx33d &camFromWorld, cv::Vec3d &centreInWorld) const;
+};
+
+/// \brief What VirtualScene::render() keeps between calls for one camera:
+/// the static background as that camera sees it, in BGR and in the output
+/// format, so a frame costs only the moving panels. Results are identical
+/// with or without a warm cache.
+/// \context Not thread-safe: one per camera (rendering thread).
+class VirtualRenderCache
+{
+private:
+	friend class VirtualScene;
+	bool valid_ = false;
+	VirtualView view_;
+	PixelFormat format_ = PixelFormat::Bgr8;
+	cv::Mat bgr_; ///< Working image.
+	cv::Mat backgroundBgr_;
+	std::vector<std::uint8_t> backgroundOut_;
+};
+
+/// \brief A procedurally generated scene (immutable once built; thread-safe to render).
+class VirtualScene
+{
+public:
+	/// \brief Builds (or reuses, per seed and object count) the scene's textures.
+	explicit VirtualScene(const VirtualSceneOptions &options);
+
+	/// \brief The exact BGR8 image seen from \p view at scene time \p timeS (seconds).
+	cv::Mat renderBgr(const VirtualView &view, double timeS) const;
+
+	/// \brief Renders into \p out (frameBytes(format, view.size) bytes) in
+	/// \p format. Bayer is sampled from the BGR image per site (RGGB), grey
+	/// is OpenCV's BGR2GRAY; exposure (view.brightness) scales each sample.
+	/// \param[in,out] cache Reused state of this camera (see VirtualRenderCache).
+	void render(const VirtualView &view, double timeS, PixelFormat format, std::uint8_t *out,
+	            VirtualRenderCache &cache) const;
+
+	/// \brief Number of moving objects.
+	int objectCount() const;
+	/// \brief Centre of object \p index in world coordinates at time \p timeS.
+	cv::Vec3d objectCentre(int index, double timeS) const;
+
+	struct Data;
+
+private:
+	std::shared_ptr<const Data> data_;
+};
+
+/// \brief Frame timing of a virtual camera: frame n is exposed at
+/// t(n) = startOffsetS + n / rate + jitter(n), jitter uniform in
+/// [-jitterS, +jitterS], from a hash of (seed, n), so any frame's time is
+/// known without producing the frames before it.
+struct VirtualTiming {
+	double startOffsetS = 0;
+	double rate = 30;
+	double jitterS = 0;
+	std::uint64_t seed = 1;
+
+	/// \brief Scene time of frame \p sequence, seconds.
+	double timeOf(std::uint64_t sequence) const;
+	/// \brief Device timestamp of frame \p sequence: round(timeOf * 1e9).
+	std::int64_t deviceNsOf(std::uint64_t sequence) const;
+};
+
+/// \brief A virtual camera's settings, read from a CameraConfig.
+///
+/// Options (rig "options:"): seed, objects, layout (arc | line), step_deg,
+/// radius_m, spacing_m, start_offset_ms, jitter_us, paced (true | false:
+/// deliver frames at their timestamps or as fast as possible), fail_after
+/// (frames; then the camera reports itself lost), skip_every (frames; the
+/// device skips one sequence number after every so many).
+struct VirtualCameraSettings {
+	VirtualSceneOptions scene;
+	VirtualView view;
+	VirtualTiming timing;
+	PixelFormat format = PixelFormat::Bgr8;
+	bool paced = true;
+	std::uint64_t failAfter = 0; ///< 0: never.
+	std::uint64_t skipEvery = 0; ///< 0: never.
+
+	/// \brief The sequence number of the \p index-th delivered frame.
+	std::uint64_t sequenceOf(std::uint64_t index) const;
+};
+
+/// \brief Reads the virtual options of \p config.
+/// \retval ErrorCode::InvalidArgument An option is unknown, not a number,
+///         or out of range; the message names it with its rig-file location.
+Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config);
+
+/// \brief The exact bytes a virtual camera configured by \p config
+/// delivers as frame \p sequence (for checking recordings bit-exactly).
+Result<std::vector<std::uint8_t>> virtualFrameBytes(const CameraConfig &config,
+                                                    std::uint64_t sequence);
+
+} // namespace timeslice::capture

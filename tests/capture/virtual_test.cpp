@@ -1,0 +1,260 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The virtual backend: a reproducible scene with occlusions, cameras that
+// see it from their own place on the rig, with their own timing, in every
+// pixel format, and delivered frames equal to the ground-truth renderer.
+#include "timeslice/capture/virtual_scene.h"
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "capture_test_support.h"
+#include "timeslice/capture/rig.h"
+
+using namespace timeslice::capture;
+using timeslice::core::ErrorCode;
+
+namespace {
+
+CameraConfig camera(PixelFormat format, const std::map<std::string, std::string> &options = {})
+{
+	CameraConfig c;
+	c.id = "v";
+	c.backend = "virtual";
+	c.format = format;
+	c.width = 160;
+	c.height = 120;
+	c.rate = 25;
+	c.options = options;
+	c.options.emplace("paced", "false");
+	return c;
+}
+
+} // namespace
+
+TEST(VirtualScene, RendersTheSameImageForTheSameViewAndTime)
+{
+	const VirtualScene a(VirtualSceneOptions { 3, 4 });
+	const VirtualScene b(VirtualSceneOptions { 3, 4 });
+	VirtualView view;
+	view.size = cv::Size(160, 120);
+	const cv::Mat x = a.renderBgr(view, 1.25);
+	const cv::Mat y = b.renderBgr(view, 1.25);
+	EXPECT_EQ(cv::norm(x, y, cv::NORM_INF), 0.0);
+	// Textured: far from a flat image.
+	cv::Scalar mean, dev;
+	cv::meanStdDev(x, mean, dev);
+	EXPECT_GT(dev[0] + dev[1] + dev[2], 60.0);
+	// Another seed is another scene.
+	const VirtualScene other(VirtualSceneOptions { 4, 4 });
+	EXPECT_GT(cv::norm(x, other.renderBgr(view, 1.25), cv::NORM_L1), 0.0);
+}
+
+TEST(VirtualScene, ObjectsMoveAndChangeDepthOrder)
+{
+	const VirtualScene scene(VirtualSceneOptions { 7, 4 });
+	ASSERT_EQ(scene.objectCount(), 4);
+	// Over ten seconds some pair of panels swaps which is nearer while they
+	// overlap sideways: an occlusion that changes.
+	bool swapped = false;
+	for (int i = 0; i < scene.objectCount() && !swapped; ++i)
+		for (int k = i + 1; k < scene.objectCount() && !swapped; ++k) {
+			int lastOrder = 0;
+			for (double t = 0; t < 10; t += 0.05) {
+				const cv::Vec3d a = scene.objectCentre(i, t),
+				                b = scene.objectCentre(k, t);
+				if (std::abs(a[0] - b[0]) > 0.6)
+					continue;
+				const int order = a[2] < b[2] ? 1 : -1;
+				if (lastOrder != 0 && order != lastOrder)
+					swapped = true;
+				lastOrder = order;
+			}
+		}
+	EXPECT_TRUE(swapped);
+	VirtualView view;
+	view.size = cv::Size(160, 120);
+	EXPECT_GT(cv::norm(scene.renderBgr(view, 0.0), scene.renderBgr(view, 0.5), cv::NORM_L1),
+	          0.0);
+}
+
+TEST(VirtualScene, NeighbouringCamerasSeeShiftedViews)
+{
+	const VirtualScene scene(VirtualSceneOptions { 7, 4 });
+	for (RigLayout layout : { RigLayout::Arc, RigLayout::Line }) {
+		VirtualView a, b;
+		a.layout = b.layout = layout;
+		a.size = b.size = cv::Size(160, 120);
+		b.position = 1;
+		const cv::Mat ia = scene.renderBgr(a, 0.3), ib = scene.renderBgr(b, 0.3);
+		EXPECT_GT(cv::norm(ia, ib, cv::NORM_L1) / ia.total(), 1.0);
+		// Half a step lies between them: the renderer takes any position.
+		VirtualView mid = a;
+		mid.position = 0.5;
+		const cv::Mat im = scene.renderBgr(mid, 0.3);
+		EXPECT_GT(cv::norm(im, ia, cv::NORM_L1), 0.0);
+		EXPECT_GT(cv::norm(im, ib, cv::NORM_L1), 0.0);
+	}
+}
+
+TEST(VirtualScene, PixelFormatsSampleTheSameImage)
+{
+	const VirtualScene scene(VirtualSceneOptions { 2, 3 });
+	VirtualView view;
+	view.size = cv::Size(64, 48);
+	const cv::Mat bgr = scene.renderBgr(view, 0.7);
+	VirtualRenderCache cache;
+	std::vector<std::uint8_t> bayer(64 * 48), mono(64 * 48);
+	scene.render(view, 0.7, PixelFormat::BayerRggb8, bayer.data(), cache);
+	scene.render(view, 0.7, PixelFormat::Mono8, mono.data(), cache);
+	for (int y = 0; y < 48; ++y)
+		for (int x = 0; x < 64; ++x) {
+			const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+			const int channel =
+			        (y % 2 == 0) ? (x % 2 == 0 ? 2 : 1) : (x % 2 == 0 ? 1 : 0);
+			ASSERT_EQ(bayer[static_cast<std::size_t>(y * 64 + x)], p[channel])
+			        << x << "," << y;
+		}
+	cv::Mat grey;
+	cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+	EXPECT_EQ(cv::norm(grey, cv::Mat(48, 64, CV_8UC1, mono.data()), cv::NORM_INF), 0.0);
+	// Twice the exposure is twice as bright (where nothing saturates).
+	VirtualView bright = view;
+	bright.brightness = 2;
+	const cv::Mat b2 = scene.renderBgr(bright, 0.7);
+	const cv::Vec3b p = bgr.at<cv::Vec3b>(10, 10), q = b2.at<cv::Vec3b>(10, 10);
+	for (int c = 0; c < 3; ++c)
+		EXPECT_EQ(q[c], std::min(255, 2 * p[c]));
+}
+
+TEST(VirtualTiming, OffsetRateAndBoundedJitter)
+{
+	VirtualTiming t { 0.010, 25, 0.0005, 42 };
+	bool jittered = false;
+	for (std::uint64_t n = 0; n < 200; ++n) {
+		const double nominal = 0.010 + static_cast<double>(n) / 25;
+		EXPECT_LE(std::abs(t.timeOf(n) - nominal), 0.0005 + 1e-12);
+		jittered = jittered || std::abs(t.timeOf(n) - nominal) > 1e-6;
+		EXPECT_EQ(t.timeOf(n), t.timeOf(n)); // random access, reproducible
+		if (n > 0) {
+			EXPECT_GT(t.deviceNsOf(n), t.deviceNsOf(n - 1));
+		}
+	}
+	EXPECT_TRUE(jittered);
+}
+
+TEST(VirtualBackend, DeliversTheGroundTruthFrames)
+{
+	for (PixelFormat f : { PixelFormat::Bgr8, PixelFormat::Mono8, PixelFormat::BayerRggb8 }) {
+		CameraConfig c = camera(f, { { "start_offset_ms", "7" }, { "jitter_us", "900" } });
+		auto source = openSource(c);
+		ASSERT_TRUE(source) << source.error().message;
+		ASSERT_TRUE((*source)->start());
+		for (std::uint64_t n = 0; n < 4; ++n) {
+			auto frame = (*source)->next();
+			ASSERT_TRUE(frame) << frame.error().message;
+			ASSERT_TRUE(*frame);
+			EXPECT_EQ((*frame)->sequence, n);
+			EXPECT_EQ((*frame)->format, f);
+			auto settings = virtualSettings(c);
+			ASSERT_TRUE(settings);
+			EXPECT_EQ((*frame)->deviceNs, settings->timing.deviceNsOf(n));
+			auto truth = virtualFrameBytes(c, n);
+			ASSERT_TRUE(truth);
+			EXPECT_EQ((*frame)->data, *truth);
+		}
+		(*source)->stop();
+		auto after = (*source)->next();
+		ASSERT_FALSE(after);
+		EXPECT_EQ(after.error().code, ErrorCode::Cancelled);
+	}
+}
+
+TEST(VirtualBackend, SimulatedLossAndSequenceSkips)
+{
+	auto source = openSource(
+	        camera(PixelFormat::Mono8, { { "fail_after", "3" }, { "skip_every", "2" } }));
+	ASSERT_TRUE(source);
+	ASSERT_TRUE((*source)->start());
+	std::vector<std::uint64_t> seqs;
+	for (int i = 0; i < 3; ++i) {
+		auto frame = (*source)->next();
+		ASSERT_TRUE(frame);
+		seqs.push_back((*frame)->sequence);
+	}
+	EXPECT_EQ(seqs, (std::vector<std::uint64_t> { 0, 1, 3 }));
+	auto lost = (*source)->next();
+	ASSERT_FALSE(lost);
+	EXPECT_EQ(lost.error().code, ErrorCode::IoError);
+	EXPECT_NE(lost.error().message.find("device lost"), std::string::npos);
+}
+
+TEST(VirtualBackend, PacedFramesWaitAndStopWakesThem)
+{
+	CameraConfig c = camera(PixelFormat::Mono8);
+	c.options["paced"] = "true";
+	c.rate = 0.01; // one frame per 100 s: the second frame would take long
+	auto source = openSource(c);
+	ASSERT_TRUE(source);
+	ASSERT_TRUE((*source)->start());
+	auto first = (*source)->next(); // due at once
+	ASSERT_TRUE(first);
+	std::thread stopper([&] {
+		std::this_thread::sleep_for(std::chrono::milliseconds(50));
+		(*source)->stop();
+	});
+	auto second = (*source)->next();
+	stopper.join();
+	ASSERT_FALSE(second);
+	EXPECT_EQ(second.error().code, ErrorCode::Cancelled);
+}
+
+TEST(VirtualBackend, BadOptionsAndDevicesAreNamed)
+{
+	auto unknown = openSource(camera(PixelFormat::Bgr8, { { "colour", "red" } }));
+	ASSERT_FALSE(unknown);
+	EXPECT_NE(unknown.error().message.find("unknown virtual option 'colour'"),
+	          std::string::npos);
+	auto jitter = openSource(camera(PixelFormat::Bgr8, { { "jitter_us", "30000" } }));
+	ASSERT_FALSE(jitter);
+	EXPECT_NE(jitter.error().message.find("reorder"), std::string::npos);
+	CameraConfig missing = camera(PixelFormat::Bgr8);
+	missing.device = "/dev/video7";
+	auto dev = openSource(missing);
+	ASSERT_FALSE(dev);
+	EXPECT_EQ(dev.error().code, ErrorCode::NotFound);
+	EXPECT_NE(dev.error().message.find("/dev/video7"), std::string::npos);
+	auto backend = createBackend("virtual");
+	ASSERT_TRUE(backend);
+	EXPECT_TRUE((*backend)->supports("ground-truth"));
+	EXPECT_FALSE((*backend)->supports("audio"));
+	auto devices = (*backend)->enumerate();
+	ASSERT_TRUE(devices);
+	EXPECT_EQ(devices->size(), 1u);
+	EXPECT_FALSE(createBackend("nope"));
+}
+
+TEST(VirtualScene, AWarmCacheRendersExactlyWhatAColdOneDoes)
+{
+	const VirtualScene scene(VirtualSceneOptions { 9, 4 });
+	for (PixelFormat f : { PixelFormat::Bgr8, PixelFormat::Mono8, PixelFormat::BayerRggb8 }) {
+		VirtualView view;
+		view.size = cv::Size(96, 64);
+		view.position = 2;
+		view.brightness = 1.3;
+		VirtualRenderCache warm;
+		const std::size_t bytes = timeslice::core::frameBytes(f, 96, 64);
+		for (double t = 0; t < 3; t += 0.37) {
+			std::vector<std::uint8_t> a(bytes), b(bytes);
+			scene.render(view, t, f, a.data(), warm);
+			VirtualRenderCache cold;
+			scene.render(view, t, f, b.data(), cold);
+			ASSERT_EQ(a, b) << "t=" << t;
+		}
+	}
+}
