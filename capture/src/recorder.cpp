@@ -1,0 +1,423 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/capture/recorder.h"
+
+#include <atomic>
+#include <condition_variable>
+#include <ctime>
+#include <deque>
+#include <mutex>
+#include <thread>
+
+#include <sys/statvfs.h>
+
+namespace timeslice::capture {
+
+namespace {
+
+namespace fs = std::filesystem;
+using core::JournalKind;
+using core::JournalRecord;
+
+std::uint64_t freeBytesAt(const fs::path &dir)
+{
+	struct statvfs s {
+	};
+	if (::statvfs(dir.c_str(), &s) != 0)
+		return 0;
+	return static_cast<std::uint64_t>(s.f_bavail) * static_cast<std::uint64_t>(s.f_frsize);
+}
+
+std::string utcNow()
+{
+	const std::time_t now = std::time(nullptr);
+	std::tm tm {};
+	::gmtime_r(&now, &tm);
+	char text[32];
+	std::strftime(text, sizeof(text), "%Y-%m-%dT%H:%M:%SZ", &tm);
+	return text;
+}
+
+std::string megabytes(std::uint64_t bytes)
+{
+	return std::to_string(bytes / 1'000'000) + " MB";
+}
+
+/// Whichever cause comes first stops the take, and names it.
+class StopFlag
+{
+public:
+	void request(const std::string &reason)
+	{
+		{
+			const std::lock_guard lock(mutex_);
+			if (!stop_.load())
+				reason_ = reason;
+			stop_.store(true);
+		}
+		wake_.notify_all();
+	}
+	bool requested() const { return stop_.load(); }
+	std::string reason() const
+	{
+		const std::lock_guard lock(mutex_);
+		return reason_;
+	}
+	/// Waits up to \p timeout for a stop request or a notify().
+	void waitFor(std::chrono::milliseconds timeout)
+	{
+		std::unique_lock lock(mutex_);
+		wake_.wait_for(lock, timeout, [&] { return stop_.load() || notified_; });
+		notified_ = false;
+	}
+	void notify()
+	{
+		{
+			const std::lock_guard lock(mutex_);
+			notified_ = true;
+		}
+		wake_.notify_all();
+	}
+
+private:
+	mutable std::mutex mutex_;
+	std::condition_variable wake_;
+	std::atomic<bool> stop_ { false };
+	bool notified_ = false;
+	std::string reason_;
+};
+
+/// A queued item: a frame to write, or a frame dropped at a full queue
+/// (journalled in arrival order, so sequence gaps are counted right).
+struct Item {
+	FramePtr frame;
+	JournalRecord dropped;
+};
+
+struct CameraRun {
+	std::unique_ptr<Source> source;
+	core::TakeCameraWriter *writer = nullptr;
+	std::size_t capacity = 16;
+
+	std::mutex mutex;
+	std::condition_variable ready;
+	std::deque<Item> queue; // guarded by mutex
+	std::size_t queuedFrames = 0; // guarded by mutex
+	bool captureDone = false; // guarded by mutex
+	std::string lostMessage; // guarded by mutex
+	std::int64_t lostHostNs = 0; // guarded by mutex
+
+	std::atomic<std::uint64_t> frames { 0 };
+	std::atomic<std::uint64_t> dropped { 0 };
+	std::atomic<std::uint64_t> gaps { 0 };
+	std::atomic<std::uint64_t> bytes { 0 };
+	std::atomic<std::size_t> depth { 0 };
+	std::atomic<bool> lost { false };
+
+	std::vector<JournalRecord> records; // writer thread only, until joined
+};
+
+void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int64_t durationNs,
+                 std::uint64_t maxFrames)
+{
+	std::uint64_t delivered = 0;
+	while (!stop.requested()) {
+		auto next = cam.source->next();
+		if (!next) {
+			if (next.error().code != ErrorCode::Cancelled) {
+				const std::lock_guard lock(cam.mutex);
+				cam.lostMessage = next.error().message;
+				cam.lostHostNs = hostNowNs();
+				cam.lost.store(true);
+			}
+			break;
+		}
+		FramePtr frame = std::move(*next);
+		if (!frame)
+			break; // end of a finite stream
+		// The duration is measured on the host clock at arrival, per frame,
+		// so a take of D seconds at R frames/s holds D * R frames however
+		// coarsely the status loop wakes.
+		if (durationNs > 0 && frame->hostNs - startNs >= durationNs)
+			break;
+		{
+			const std::lock_guard lock(cam.mutex);
+			if (cam.queuedFrames < cam.capacity) {
+				cam.queue.push_back(Item { frame, {} });
+				++cam.queuedFrames;
+			} else {
+				cam.queue.push_back(Item {
+				        nullptr,
+				        JournalRecord { JournalKind::Dropped, frame->sequence,
+				                        frame->deviceNs, frame->hostNs, 0, 0 } });
+				cam.dropped.fetch_add(1);
+			}
+			cam.depth.store(cam.queuedFrames);
+		}
+		cam.ready.notify_one();
+		if (maxFrames > 0 && ++delivered >= maxFrames)
+			break;
+	}
+	{
+		const std::lock_guard lock(cam.mutex);
+		cam.captureDone = true;
+	}
+	cam.ready.notify_one();
+	stop.notify();
+}
+
+void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::uint64_t floor)
+{
+	bool failed = false;
+	bool haveLast = false;
+	std::uint64_t last = 0;
+	for (;;) {
+		Item item;
+		{
+			std::unique_lock lock(cam.mutex);
+			cam.ready.wait(lock, [&] { return !cam.queue.empty() || cam.captureDone; });
+			if (cam.queue.empty())
+				break;
+			item = std::move(cam.queue.front());
+			cam.queue.pop_front();
+			if (item.frame)
+				--cam.queuedFrames;
+			cam.depth.store(cam.queuedFrames);
+		}
+		const JournalRecord record =
+		        item.frame
+		                ? JournalRecord { JournalKind::Frame,
+			                          item.frame->sequence,
+			                          item.frame->deviceNs,
+			                          item.frame->hostNs,
+			                          cam.writer->bytesWritten(),
+			                          static_cast<std::uint32_t>(item.frame->data.size()) }
+		                : item.dropped;
+		if (haveLast && record.sequence > last + 1)
+			cam.gaps.fetch_add(record.sequence - last - 1);
+		haveLast = true;
+		last = std::max(last, record.sequence);
+		if (failed) {
+			// After a write error nothing more reaches the disk; what was
+			// still queued is counted as dropped.
+			cam.records.push_back(JournalRecord { JournalKind::Dropped, record.sequence,
+			                                      record.deviceNs, record.hostNs, 0,
+			                                      0 });
+			if (item.frame)
+				cam.dropped.fetch_add(1);
+			continue;
+		}
+		Result<void> ok;
+		if (item.frame)
+			ok = cam.writer->writeFrame(record.sequence, record.deviceNs, record.hostNs,
+			                            item.frame->data.data(),
+			                            item.frame->data.size());
+		else
+			ok = cam.writer->recordDropped(record.sequence, record.deviceNs,
+			                               record.hostNs);
+		if (!ok) {
+			failed = true;
+			stop.request("write failed: " + ok.error().message);
+			cam.records.push_back(JournalRecord { JournalKind::Dropped, record.sequence,
+			                                      record.deviceNs, record.hostNs, 0,
+			                                      0 });
+			if (item.frame)
+				cam.dropped.fetch_add(1);
+			continue;
+		}
+		cam.records.push_back(record);
+		if (item.frame) {
+			cam.frames.fetch_add(1);
+			cam.bytes.fetch_add(record.size);
+			if (floor > 0) {
+				const std::uint64_t free = freeBytesAt(takeDir);
+				if (free < floor)
+					stop.request("free space on " + takeDir.string() +
+					             " fell to " + megabytes(free) +
+					             ", below the floor of " + megabytes(floor));
+			}
+		}
+	}
+}
+
+core::TakeManifest initialManifest(const Rig &rig, const fs::path &takeDir,
+                                   const RecorderOptions &options)
+{
+	core::TakeManifest m;
+	m.name = options.takeName.empty() ? takeDir.filename().string() : options.takeName;
+	m.startTimeUtc = utcNow();
+	m.startHostNs = hostNowNs();
+	m.storage = rig.recording.codec;
+	m.rigFile = rig.file.string();
+	m.rigSnapshot = rig.text;
+	for (const auto &c : rig.cameras) {
+		core::TakeCamera t;
+		t.id = c.id;
+		t.backend = c.backend;
+		t.device = c.device;
+		t.format = c.format;
+		t.width = c.width;
+		t.height = c.height;
+		t.rate = c.rate;
+		t.position = c.angleDeg ? *c.angleDeg : c.position;
+		m.cameras.push_back(t);
+	}
+	return m;
+}
+
+} // namespace
+
+Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const RecorderOptions &options)
+{
+	const core::Validation valid = rig.validate();
+	if (!valid.ok())
+		return core::makeError(ErrorCode::InvalidArgument, valid.message);
+	std::error_code ec;
+	if (fs::exists(takeDir, ec))
+		return core::makeError(ErrorCode::InvalidArgument,
+		                       takeDir.string() +
+		                               ": exists already; a take is never overwritten");
+	const std::uint64_t floor = options.minFreeBytes >= 0
+	                                    ? static_cast<std::uint64_t>(options.minFreeBytes)
+	                                    : rig.recording.minFreeMb * 1'000'000;
+	const fs::path parent = takeDir.has_parent_path() ? takeDir.parent_path() : fs::path(".");
+
+	// Open everything before creating anything: a camera that cannot be
+	// opened leaves no take behind and starts no other camera.
+	std::vector<std::unique_ptr<CameraRun>> cams;
+	for (const auto &config : rig.cameras) {
+		auto source = openSource(config);
+		if (!source)
+			return std::unexpected(source.error());
+		auto cam = std::make_unique<CameraRun>();
+		cam->source = std::move(*source);
+		cam->capacity = static_cast<std::size_t>(
+		        options.queueDepth > 0 ? options.queueDepth : rig.recording.queueDepth);
+		cams.push_back(std::move(cam));
+	}
+	fs::path existing = parent;
+	while (!existing.empty() && !fs::exists(existing, ec))
+		existing = existing.parent_path();
+	if (const std::uint64_t free = freeBytesAt(existing.empty() ? fs::path(".") : existing);
+	    floor > 0 && free < floor)
+		return core::makeError(ErrorCode::IoError,
+		                       "only " + megabytes(free) + " free on " + existing.string() +
+		                               ", below the floor of " + megabytes(floor) +
+		                               " (recording.min_free_mb); nothing recorded");
+
+	core::TakeManifest manifest = initialManifest(rig, takeDir, options);
+	auto writer = core::TakeWriter::create(takeDir, manifest);
+	if (!writer)
+		return std::unexpected(writer.error());
+	for (std::size_t i = 0; i < cams.size(); ++i)
+		cams[i]->writer = &(*writer)->camera(i);
+
+	for (std::size_t i = 0; i < cams.size(); ++i)
+		if (auto ok = cams[i]->source->start(); !ok) {
+			for (std::size_t k = 0; k < i; ++k)
+				cams[k]->source->stop();
+			writer->reset();
+			fs::remove_all(takeDir, ec); // it holds no frame yet
+			return core::makeError(ErrorCode::IoError,
+			                       "camera '" + rig.cameras[i].id +
+			                               "' did not start: " + ok.error().message);
+		}
+
+	StopFlag stop;
+	const std::int64_t startNs = hostNowNs();
+	const auto durationNs = static_cast<std::int64_t>(options.durationS * 1e9);
+	std::vector<std::jthread> threads;
+	for (auto &cam : cams) {
+		CameraRun *c = cam.get();
+		threads.emplace_back([c, &stop, startNs, durationNs, &options] {
+			captureLoop(*c, stop, startNs, durationNs, options.maxFramesPerCamera);
+		});
+		threads.emplace_back(
+		        [c, &stop, &takeDir, floor] { writerLoop(*c, stop, takeDir, floor); });
+	}
+
+	// Status and stop conditions; the capture threads stop themselves at the
+	// duration, this loop only notices.
+	const auto tick = std::min(options.statusInterval, std::chrono::milliseconds(100));
+	auto lastStatus = std::chrono::steady_clock::now();
+	std::vector<std::uint64_t> lastFrames(cams.size(), 0);
+	std::uint64_t lastBytes = 0;
+	for (;;) {
+		stop.waitFor(tick);
+		bool allDone = true;
+		for (auto &cam : cams) {
+			const std::lock_guard lock(cam->mutex);
+			allDone = allDone && cam->captureDone;
+		}
+		if (allDone || stop.requested())
+			break;
+		if (options.stopRequested && options.stopRequested()) {
+			stop.request("interrupted");
+			break;
+		}
+		const auto now = std::chrono::steady_clock::now();
+		if (options.onStatus && now - lastStatus >= options.statusInterval) {
+			const double dt = std::chrono::duration<double>(now - lastStatus).count();
+			RecorderStatus status;
+			status.elapsedS = static_cast<double>(hostNowNs() - startNs) / 1e9;
+			std::uint64_t bytes = 0;
+			for (std::size_t i = 0; i < cams.size(); ++i) {
+				CameraStatus s;
+				s.id = rig.cameras[i].id;
+				s.frames = cams[i]->frames.load();
+				s.dropped = cams[i]->dropped.load();
+				s.sequenceGaps = cams[i]->gaps.load();
+				s.queueDepth = cams[i]->depth.load();
+				s.fps = static_cast<double>(s.frames - lastFrames[i]) / dt;
+				s.lost = cams[i]->lost.load();
+				if (s.lost) {
+					const std::lock_guard lock(cams[i]->mutex);
+					s.error = cams[i]->lostMessage;
+				}
+				lastFrames[i] = s.frames;
+				bytes += cams[i]->bytes.load();
+				status.cameras.push_back(s);
+			}
+			status.diskMBps = static_cast<double>(bytes - lastBytes) / 1e6 / dt;
+			lastBytes = bytes;
+			status.freeBytes = freeBytesAt(takeDir);
+			options.onStatus(status);
+			lastStatus = now;
+		}
+	}
+	std::string reason = stop.reason();
+	if (reason.empty())
+		reason = durationNs > 0 ? "duration" : "all cameras finished";
+	stop.request(reason);
+	for (auto &cam : cams)
+		cam->source->stop();
+	threads.clear(); // joins capture and writer threads
+
+	bool anyLost = false;
+	for (std::size_t i = 0; i < cams.size(); ++i) {
+		CameraRun &cam = *cams[i];
+		core::TakeCamera &t = manifest.cameras[i];
+		if (cam.lost.load()) {
+			anyLost = true;
+			// Journalled so a repair after a crash still knows; the device's
+			// message lives in the manifest.
+			if (auto ok = cam.writer->recordLost(cam.lostHostNs);
+			    !ok && reason == "duration")
+				reason = "write failed: " + ok.error().message;
+			cam.records.push_back(
+			        JournalRecord { JournalKind::Lost, 0, 0, cam.lostHostNs, 0, 0 });
+			t.gaps = { core::TakeGap { 0, 0, cam.lostHostNs,
+				                   "lost: " + cam.lostMessage } };
+		}
+		core::statsFromJournal(cam.records, t);
+	}
+	if (anyLost && (reason == "duration" || reason == "all cameras finished"))
+		reason += " (a camera was lost; see its gaps)";
+	manifest.complete = true;
+	manifest.stopReason = reason;
+	if (auto ok = (*writer)->writeManifest(manifest); !ok)
+		return std::unexpected(ok.error());
+	return TakeSummary { takeDir, manifest };
+}
+
+} // namespace timeslice::capture

@@ -1,0 +1,259 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The recorder: every frame of every camera reaches the take bit-exact,
+// drops and device gaps are counted, a lost camera leaves the others
+// running, a free-space floor stops cleanly, and bad starts leave nothing.
+#include "timeslice/capture/recorder.h"
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <sys/statvfs.h>
+
+#include "capture_test_support.h"
+#include "test_support.h"
+#include "timeslice/capture/virtual_scene.h"
+#include "timeslice/core/take.h"
+
+namespace fs = std::filesystem;
+using namespace timeslice::capture;
+using timeslice::core::JournalKind;
+using timeslice::core::TakeReader;
+
+namespace {
+
+class Recorder : public timeslice::test::ScratchDirTest
+{
+protected:
+	Rig rig(const std::string &text)
+	{
+		auto parsed = parseRig(text, "test.yaml");
+		EXPECT_TRUE(parsed) << parsed.error().message;
+		return parsed ? *parsed : Rig {};
+	}
+
+	/// Checks every frame of the take against the virtual ground truth.
+	void expectGroundTruth(const TakeReader &take, const Rig &r)
+	{
+		for (std::size_t c = 0; c < r.cameras.size(); ++c) {
+			auto index = take.cameraIndex(r.cameras[c].id);
+			ASSERT_TRUE(index);
+			for (const auto &rec : take.frames(*index)) {
+				auto data = take.readFrame(*index, rec);
+				ASSERT_TRUE(data) << data.error().message;
+				auto truth = virtualFrameBytes(r.cameras[c], rec.sequence);
+				ASSERT_TRUE(truth);
+				ASSERT_EQ(*data, *truth)
+				        << r.cameras[c].id << " frame " << rec.sequence;
+				auto settings = virtualSettings(r.cameras[c]);
+				ASSERT_TRUE(settings);
+				EXPECT_EQ(rec.deviceNs, settings->timing.deviceNsOf(rec.sequence));
+			}
+		}
+	}
+
+	fs::path take() const { return dir_ / "take"; }
+};
+
+std::uint64_t freeBytes(const fs::path &dir)
+{
+	struct statvfs s {
+	};
+	::statvfs(dir.c_str(), &s);
+	return static_cast<std::uint64_t>(s.f_bavail) * s.f_frsize;
+}
+
+} // namespace
+
+TEST_F(Recorder, EveryFrameOfEveryCameraIsWrittenBitExact)
+{
+	const Rig r = rig(timeslice::test::smallVirtualRig(3));
+	RecorderOptions options;
+	options.maxFramesPerCamera = 20;
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	EXPECT_TRUE(summary->manifest.complete);
+	EXPECT_EQ(summary->manifest.stopReason, "all cameras finished");
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_TRUE(reader->repairNote().empty()) << reader->repairNote();
+	ASSERT_EQ(reader->manifest().cameras.size(), 3u);
+	for (const auto &cam : reader->manifest().cameras) {
+		EXPECT_EQ(cam.frames, 20u) << cam.id;
+		EXPECT_EQ(cam.dropped, 0u);
+		EXPECT_EQ(cam.sequenceGaps, 0u);
+		EXPECT_EQ(cam.firstSequence, 0u);
+		EXPECT_EQ(cam.lastSequence, 19u);
+		EXPECT_FALSE(cam.lost);
+	}
+	EXPECT_EQ(reader->manifest().rigSnapshot, r.text);
+	expectGroundTruth(*reader, r);
+}
+
+TEST_F(Recorder, DeviceSequenceGapsAreCounted)
+{
+	const Rig r = rig(timeslice::test::smallVirtualRig(2, "mono8", "skip_every: 4"));
+	RecorderOptions options;
+	options.maxFramesPerCamera = 12;
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	for (const auto &cam : summary->manifest.cameras) {
+		EXPECT_EQ(cam.frames, 12u);
+		// Sequence numbers 0-3, 5-8, 10-13: 4 and 9 never came.
+		EXPECT_EQ(cam.sequenceGaps, 2u);
+		ASSERT_EQ(cam.gaps.size(), 2u);
+		EXPECT_EQ(cam.gaps[0].afterSequence, 3u);
+		EXPECT_EQ(cam.gaps[1].afterSequence, 8u);
+		EXPECT_EQ(cam.lastSequence, 13u);
+	}
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader);
+	expectGroundTruth(*reader, r);
+}
+
+TEST_F(Recorder, ALostCameraLeavesTheOthersRecording)
+{
+	std::string text = timeslice::test::smallVirtualRig(3);
+	// Camera c1 fails after 5 frames.
+	const std::string c1 = "  - id: c1\n    options: { start_offset_ms: 3";
+	const auto at = text.find(c1);
+	ASSERT_NE(at, std::string::npos);
+	text.insert(at + c1.size(), ", fail_after: 5");
+	const Rig r = rig(text);
+	RecorderOptions options;
+	options.maxFramesPerCamera = 40;
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	EXPECT_NE(summary->manifest.stopReason.find("a camera was lost"), std::string::npos);
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader);
+	const auto &cams = reader->manifest().cameras;
+	EXPECT_EQ(cams[0].frames, 40u);
+	EXPECT_EQ(cams[2].frames, 40u);
+	EXPECT_FALSE(cams[0].lost);
+	EXPECT_EQ(cams[1].frames, 5u);
+	EXPECT_TRUE(cams[1].lost);
+	ASSERT_EQ(cams[1].gaps.size(), 1u);
+	EXPECT_EQ(cams[1].gaps[0].afterSequence, 4u);
+	EXPECT_NE(cams[1].gaps[0].reason.find("device lost"), std::string::npos)
+	        << cams[1].gaps[0].reason;
+	// The journal says so too, so a repair would know.
+	EXPECT_EQ(reader->journal(1).back().kind, JournalKind::Lost);
+	expectGroundTruth(*reader, r);
+}
+
+TEST_F(Recorder, AFullQueueDropsFramesAndCountsThem)
+{
+	const Rig r = rig(timeslice::test::smallVirtualRig(2, "bgr8"));
+	RecorderOptions options;
+	options.maxFramesPerCamera = 300;
+	options.queueDepth = 1;
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader);
+	for (std::size_t c = 0; c < 2; ++c) {
+		const auto &cam = reader->manifest().cameras[c];
+		// Nothing is lost silently: every delivered frame is written or
+		// journalled as dropped.
+		EXPECT_EQ(cam.frames + cam.dropped, 300u) << cam.id;
+		std::uint64_t droppedRecords = 0;
+		for (const auto &rec : reader->journal(c))
+			droppedRecords += rec.kind == JournalKind::Dropped;
+		EXPECT_EQ(droppedRecords, cam.dropped);
+		EXPECT_EQ(cam.sequenceGaps, 0u);
+	}
+	expectGroundTruth(*reader, r);
+}
+
+TEST_F(Recorder, FreeSpaceFloorStopsTheTakeCleanly)
+{
+	const std::uint64_t free = freeBytes(dir_);
+	ASSERT_GT(free, 200'000'000u) << "the test needs 200 MB of free disk";
+	std::string text = timeslice::test::smallVirtualRig(2, "bgr8");
+	const auto size = text.find("[64, 48]");
+	text.replace(size, 8, "[640, 480]");
+	const Rig r = rig(text);
+	RecorderOptions options;
+	options.maxFramesPerCamera = 2000; // 1.8 GB: the floor comes first
+	options.minFreeBytes = static_cast<std::int64_t>(free - 40'000'000);
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	EXPECT_TRUE(summary->manifest.complete);
+	EXPECT_NE(summary->manifest.stopReason.find("below the floor"), std::string::npos)
+	        << summary->manifest.stopReason;
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader);
+	for (const auto &cam : reader->manifest().cameras) {
+		EXPECT_GT(cam.frames, 0u);
+		EXPECT_LT(cam.frames, 2000u);
+	}
+}
+
+TEST_F(Recorder, BelowTheFloorNothingIsCreated)
+{
+	const Rig r = rig(timeslice::test::smallVirtualRig(1));
+	RecorderOptions options;
+	options.maxFramesPerCamera = 5;
+	options.minFreeBytes = std::int64_t { 1 } << 60;
+	auto summary = record(r, take(), options);
+	ASSERT_FALSE(summary);
+	EXPECT_NE(summary.error().message.find("below the floor"), std::string::npos);
+	EXPECT_FALSE(fs::exists(take()));
+}
+
+TEST_F(Recorder, AnExistingTakeIsNeverOverwritten)
+{
+	fs::create_directories(take());
+	timeslice::test::writeFile(take() / "precious.txt", "keep");
+	auto summary = record(rig(timeslice::test::smallVirtualRig(1)), take(), RecorderOptions {});
+	ASSERT_FALSE(summary);
+	EXPECT_NE(summary.error().message.find("never overwritten"), std::string::npos);
+	EXPECT_EQ(listing().size(), 1u);
+	EXPECT_TRUE(fs::exists(take() / "precious.txt"));
+	EXPECT_FALSE(fs::exists(take() / "manifest.json"));
+}
+
+TEST_F(Recorder, AMissingDeviceStartsNothing)
+{
+	std::string text = timeslice::test::smallVirtualRig(2);
+	text += "  - id: ghost\n    device: /dev/video9\n";
+	auto summary = record(rig(text), take(), RecorderOptions {});
+	ASSERT_FALSE(summary);
+	EXPECT_EQ(summary.error().code, timeslice::core::ErrorCode::NotFound);
+	EXPECT_NE(summary.error().message.find("test.yaml:"), std::string::npos)
+	        << summary.error().message;
+	EXPECT_NE(summary.error().message.find("/dev/video9"), std::string::npos);
+	EXPECT_FALSE(fs::exists(take()));
+}
+
+TEST_F(Recorder, AStopRequestEndsAPacedTakeWithStatus)
+{
+	std::string text = timeslice::test::smallVirtualRig(2);
+	for (auto at = text.find("paced: false"); at != std::string::npos;
+	     at = text.find("paced: false"))
+		text.replace(at, 12, "paced: true");
+	const Rig r = rig(text);
+	RecorderOptions options;
+	std::atomic<int> statuses { 0 };
+	std::atomic<bool> stop { false };
+	options.statusInterval = std::chrono::milliseconds(50);
+	options.onStatus = [&](const RecorderStatus &s) {
+		EXPECT_EQ(s.cameras.size(), 2u);
+		EXPECT_GT(s.freeBytes, 0u);
+		if (++statuses >= 3)
+			stop = true;
+	};
+	options.stopRequested = [&] { return stop.load(); };
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	EXPECT_EQ(summary->manifest.stopReason, "interrupted");
+	EXPECT_GE(statuses.load(), 3);
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader);
+	EXPECT_TRUE(reader->manifest().complete);
+	expectGroundTruth(*reader, r);
+}
