@@ -21,5 +21,8 @@ Command addFieldCommand(CLI::App &app);
 Command addInterpolateCommand(CLI::App &app);
 Command addEvalCommand(CLI::App &app);
 Command addOptionsCommand(CLI::App &app);
+Command addCamerasCommand(CLI::App &app);
+Command addRecordCommand(CLI::App &app);
+Command addTakeCommand(CLI::App &app);
 
 } // namespace timeslice::app

@@ -26,6 +26,9 @@ int main(int argc, char **argv)
 	commands.push_back(timeslice::app::addInterpolateCommand(app));
 	commands.push_back(timeslice::app::addEvalCommand(app));
 	commands.push_back(timeslice::app::addOptionsCommand(app));
+	commands.push_back(timeslice::app::addCamerasCommand(app));
+	commands.push_back(timeslice::app::addRecordCommand(app));
+	commands.push_back(timeslice::app::addTakeCommand(app));
 
 	try {
 		app.parse(argc, argv);

@@ -104,6 +104,7 @@ struct CameraRun {
 	std::deque<Item> queue; // guarded by mutex
 	std::size_t queuedFrames = 0; // guarded by mutex
 	bool captureDone = false; // guarded by mutex
+	const char *endReason = "stopped"; // guarded by mutex; why capture ended
 	std::string lostMessage; // guarded by mutex
 	std::int64_t lostHostNs = 0; // guarded by mutex
 
@@ -121,6 +122,7 @@ void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int6
                  std::uint64_t maxFrames)
 {
 	std::uint64_t delivered = 0;
+	const char *why = "stopped";
 	while (!stop.requested()) {
 		auto next = cam.source->next();
 		if (!next) {
@@ -129,17 +131,22 @@ void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int6
 				cam.lostMessage = next.error().message;
 				cam.lostHostNs = hostNowNs();
 				cam.lost.store(true);
+				why = "lost";
 			}
 			break;
 		}
 		FramePtr frame = std::move(*next);
-		if (!frame)
-			break; // end of a finite stream
+		if (!frame) {
+			why = "end of stream";
+			break;
+		}
 		// The duration is measured on the host clock at arrival, per frame,
 		// so a take of D seconds at R frames/s holds D * R frames however
 		// coarsely the status loop wakes.
-		if (durationNs > 0 && frame->hostNs - startNs >= durationNs)
+		if (durationNs > 0 && frame->hostNs - startNs >= durationNs) {
+			why = "duration";
 			break;
+		}
 		{
 			const std::lock_guard lock(cam.mutex);
 			if (cam.queuedFrames < cam.capacity) {
@@ -155,12 +162,15 @@ void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int6
 			cam.depth.store(cam.queuedFrames);
 		}
 		cam.ready.notify_one();
-		if (maxFrames > 0 && ++delivered >= maxFrames)
+		if (maxFrames > 0 && ++delivered >= maxFrames) {
+			why = "max frames";
 			break;
+		}
 	}
 	{
 		const std::lock_guard lock(cam.mutex);
 		cam.captureDone = true;
+		cam.endReason = why;
 	}
 	cam.ready.notify_one();
 	stop.notify();
@@ -386,8 +396,18 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		}
 	}
 	std::string reason = stop.reason();
-	if (reason.empty())
-		reason = durationNs > 0 ? "duration" : "all cameras finished";
+	if (reason.empty()) {
+		// Every camera ended by itself: name the common cause, if there is one.
+		std::string common;
+		for (auto &cam : cams) {
+			const std::lock_guard lock(cam->mutex);
+			const std::string why = cam->endReason;
+			if (why == "lost")
+				continue;
+			common = common.empty() || common == why ? why : "mixed";
+		}
+		reason = common.empty() || common == "mixed" ? "all cameras finished" : common;
+	}
 	stop.request(reason);
 	for (auto &cam : cams)
 		cam->source->stop();
@@ -411,7 +431,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		}
 		core::statsFromJournal(cam.records, t);
 	}
-	if (anyLost && (reason == "duration" || reason == "all cameras finished"))
+	if (anyLost && !reason.starts_with("free space") && !reason.starts_with("write failed"))
 		reason += " (a camera was lost; see its gaps)";
 	manifest.complete = true;
 	manifest.stopReason = reason;

@@ -76,7 +76,7 @@ TEST_F(Recorder, EveryFrameOfEveryCameraIsWrittenBitExact)
 	auto summary = record(r, take(), options);
 	ASSERT_TRUE(summary) << summary.error().message;
 	EXPECT_TRUE(summary->manifest.complete);
-	EXPECT_EQ(summary->manifest.stopReason, "all cameras finished");
+	EXPECT_EQ(summary->manifest.stopReason, "max frames");
 	auto reader = TakeReader::open(take());
 	ASSERT_TRUE(reader) << reader.error().message;
 	EXPECT_TRUE(reader->repairNote().empty()) << reader->repairNote();

@@ -1,0 +1,233 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// timeslice take info DIR [--json] and timeslice take frames DIR --camera C
+// -o DIR2: what a take holds, and its frames as images.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "timeslice/core/image_io.h"
+#include "timeslice/core/take.h"
+
+namespace timeslice::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Frame-interval statistics of one clock, in milliseconds.
+struct IntervalStats {
+	double mean = 0, stddev = 0, min = 0, max = 0;
+	bool monotonic = true;
+};
+
+IntervalStats intervals(const std::vector<core::JournalRecord> &frames, bool device)
+{
+	IntervalStats s;
+	if (frames.size() < 2)
+		return s;
+	std::vector<double> d;
+	for (std::size_t i = 1; i < frames.size(); ++i) {
+		const auto a = device ? frames[i - 1].deviceNs : frames[i - 1].hostNs;
+		const auto b = device ? frames[i].deviceNs : frames[i].hostNs;
+		s.monotonic = s.monotonic && b > a;
+		d.push_back(static_cast<double>(b - a) / 1e6);
+	}
+	double sum = 0, sq = 0;
+	for (double v : d)
+		sum += v;
+	s.mean = sum / static_cast<double>(d.size());
+	for (double v : d)
+		sq += (v - s.mean) * (v - s.mean);
+	s.stddev = std::sqrt(sq / static_cast<double>(d.size()));
+	s.min = *std::min_element(d.begin(), d.end());
+	s.max = *std::max_element(d.begin(), d.end());
+	return s;
+}
+
+nlohmann::json statsJson(const IntervalStats &s)
+{
+	return { { "mean_ms", s.mean },
+		 { "stddev_ms", s.stddev },
+		 { "min_ms", s.min },
+		 { "max_ms", s.max },
+		 { "monotonic", s.monotonic } };
+}
+
+int runInfo(const std::string &dir, bool json)
+{
+	auto take = core::TakeReader::open(dir);
+	if (!take)
+		return fail(take.error());
+	const auto &m = take->manifest();
+	if (!take->repairNote().empty())
+		std::fprintf(stderr, "timeslice: note: %s: %s\n", dir.c_str(),
+		             take->repairNote().c_str());
+	nlohmann::json out = { { "take", dir },
+		               { "name", m.name },
+		               { "version", m.version },
+		               { "start_time_utc", m.startTimeUtc },
+		               { "complete", m.complete },
+		               { "repaired", m.repaired },
+		               { "stop_reason", m.stopReason },
+		               { "storage", m.storage },
+		               { "cameras", nlohmann::json::array() } };
+	if (!json)
+		std::printf("take %s (%s), started %s, %s%s: %s\n", dir.c_str(), m.name.c_str(),
+		            m.startTimeUtc.c_str(), m.complete ? "complete" : "incomplete",
+		            m.repaired ? ", repaired" : "", m.stopReason.c_str());
+	for (std::size_t i = 0; i < m.cameras.size(); ++i) {
+		const auto &c = m.cameras[i];
+		const auto frames = take->frames(i);
+		const double duration = static_cast<double>(c.lastDeviceNs - c.firstDeviceNs) / 1e9;
+		const IntervalStats dev = intervals(frames, true), host = intervals(frames, false);
+		double offsetMs = 0; // mean host minus device time of arrival
+		for (const auto &f : frames)
+			offsetMs += static_cast<double>(f.hostNs - f.deviceNs) / 1e6;
+		if (!frames.empty())
+			offsetMs /= static_cast<double>(frames.size());
+		nlohmann::json gaps = nlohmann::json::array();
+		for (const auto &g : c.gaps)
+			gaps.push_back({ { "after_sequence", g.afterSequence },
+			                 { "missing", g.missing },
+			                 { "reason", g.reason } });
+		out["cameras"].push_back(
+		        { { "id", c.id },
+		          { "backend", c.backend },
+		          { "format", std::string(core::pixelFormatName(c.format)) },
+		          { "width", c.width },
+		          { "height", c.height },
+		          { "rate", c.rate },
+		          { "position", c.position },
+		          { "frames", c.frames },
+		          { "dropped", c.dropped },
+		          { "sequence_gaps", c.sequenceGaps },
+		          { "lost", c.lost },
+		          { "first_sequence", c.firstSequence },
+		          { "last_sequence", c.lastSequence },
+		          { "duration_s", duration },
+		          { "device_interval", statsJson(dev) },
+		          { "host_interval", statsJson(host) },
+		          { "host_minus_device_ms", offsetMs },
+		          { "gaps", gaps } });
+		if (!json) {
+			std::printf("  %-10s %s %dx%d %s @ %g fps: %llu frames, %llu dropped, %llu "
+			            "skipped by the device%s, %.3f s\n",
+			            c.id.c_str(), c.backend.c_str(), c.width, c.height,
+			            std::string(core::pixelFormatName(c.format)).c_str(), c.rate,
+			            static_cast<unsigned long long>(c.frames),
+			            static_cast<unsigned long long>(c.dropped),
+			            static_cast<unsigned long long>(c.sequenceGaps),
+			            c.lost ? ", LOST" : "", duration);
+			std::printf("             device interval %.3f ms (sd %.3f, %.3f..%.3f)%s; "
+			            "host "
+			            "interval %.3f ms (sd %.3f)\n",
+			            dev.mean, dev.stddev, dev.min, dev.max,
+			            dev.monotonic ? "" : " NOT MONOTONIC", host.mean, host.stddev);
+			for (const auto &g : c.gaps)
+				std::printf(
+				        "             gap after frame %llu: %llu missing (%s)\n",
+				        static_cast<unsigned long long>(g.afterSequence),
+				        static_cast<unsigned long long>(g.missing),
+				        g.reason.c_str());
+		}
+	}
+	if (json)
+		std::printf("%s\n", out.dump(2).c_str());
+	return 0;
+}
+
+struct FramesArgs {
+	std::string dir;
+	std::string camera;
+	std::string out;
+	std::string format = "png";
+	std::uint64_t first = 0;
+	std::uint64_t count = 0;
+};
+
+int runFrames(const FramesArgs &args)
+{
+	auto take = core::TakeReader::open(args.dir);
+	if (!take)
+		return fail(take.error());
+	auto index = take->cameraIndex(args.camera);
+	if (!index)
+		return fail(index.error());
+	const auto &cam = take->manifest().cameras[*index];
+	std::vector<core::JournalRecord> frames = take->frames(*index);
+	if (args.first >= frames.size() && !frames.empty())
+		return fail("--first " + std::to_string(args.first) + ": camera " + args.camera +
+		            " has " + std::to_string(frames.size()) + " frames");
+	const std::size_t begin = std::min<std::size_t>(args.first, frames.size());
+	const std::size_t end = args.count
+	                                ? std::min<std::size_t>(begin + args.count, frames.size())
+	                                : frames.size();
+	auto name = [&](const core::JournalRecord &r) {
+		char text[64];
+		std::snprintf(text, sizeof(text), "frame_%08llu.%s",
+		              static_cast<unsigned long long>(r.sequence), args.format.c_str());
+		return fs::path(args.out) / text;
+	};
+	// Nothing is overwritten: refuse before writing the first file.
+	for (std::size_t i = begin; i < end; ++i)
+		if (fs::exists(name(frames[i])))
+			return fail(name(frames[i]).string() +
+			            ": exists already; choose another -o folder");
+	std::error_code ec;
+	fs::create_directories(args.out, ec);
+	if (ec)
+		return fail(args.out + ": cannot create (" + ec.message() + ")");
+	for (std::size_t i = begin; i < end; ++i) {
+		auto raw = take->readFrameMat(*index, frames[i]);
+		if (!raw)
+			return fail(raw.error());
+		if (auto ok = core::writeImage(name(frames[i]), core::frameToBgr(cam.format, *raw));
+		    !ok)
+			return fail(ok.error());
+	}
+	std::printf("wrote %zu frames of camera %s to %s\n", end - begin, args.camera.c_str(),
+	            args.out.c_str());
+	return 0;
+}
+
+} // namespace
+
+Command addTakeCommand(CLI::App &app)
+{
+	CLI::App *cmd = app.add_subcommand("take", "Inspect a recorded take, export its frames");
+	cmd->require_subcommand(1);
+	auto infoDir = std::make_shared<std::string>();
+	auto infoJson = std::make_shared<bool>(false);
+	CLI::App *info = cmd->add_subcommand(
+	        "info",
+	        "Per-camera frames, drops, gaps, duration and timestamp statistics (repairs "
+	        "the manifest of a take whose recorder was killed)");
+	info->add_option("dir", *infoDir, "Take folder")->required();
+	info->add_flag("--json", *infoJson, "Machine-readable output");
+	auto framesArgs = std::make_shared<FramesArgs>();
+	CLI::App *frames = cmd->add_subcommand("frames", "Write one camera's frames as images");
+	frames->add_option("dir", framesArgs->dir, "Take folder")->required();
+	frames->add_option("--camera", framesArgs->camera, "Camera id")->required();
+	frames->add_option("-o,--out", framesArgs->out, "Output folder (created if missing)")
+	        ->required();
+	frames->add_option("--format", framesArgs->format, "Image format")
+	        ->check(CLI::IsMember({ "png", "exr", "tif" }))
+	        ->capture_default_str();
+	frames->add_option("--first", framesArgs->first, "Index of the first frame to write");
+	frames->add_option("--count", framesArgs->count, "Frames to write (0: all)");
+	return { cmd, [info, infoDir, infoJson, framesArgs] {
+		        if (info->parsed())
+			        return runInfo(*infoDir, *infoJson);
+		        return runFrames(*framesArgs);
+		} };
+}
+
+} // namespace timeslice::app

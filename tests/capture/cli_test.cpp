@@ -1,0 +1,225 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The capture commands run as a user would: timeslice cameras, record,
+// take info and take frames; failures name the culprit and leave nothing.
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "capture_test_support.h"
+#include "test_support.h"
+#include "timeslice/core/image_io.h"
+#include "timeslice/core/take.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+	int exitCode = -1;
+	std::string output; ///< stdout and stderr together.
+	std::string out; ///< stdout alone (when asked for).
+};
+
+fs::path exe()
+{
+	const char *bin = std::getenv("TIMESLICE_BIN");
+	return fs::path(bin ? bin : ".") / "timeslice";
+}
+
+CliRun run(const std::string &args, bool stdoutOnly = false)
+{
+	const std::string cmd =
+	        exe().string() + " " + args + (stdoutOnly ? " 2>/dev/null" : " 2>&1");
+	CliRun r;
+	FILE *pipe = popen(cmd.c_str(), "r");
+	if (!pipe)
+		return r;
+	char buf[4096];
+	size_t n;
+	while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0)
+		r.output.append(buf, n);
+	const int status = pclose(pipe);
+	r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+	if (stdoutOnly)
+		r.out = r.output;
+	return r;
+}
+
+class CaptureCli : public timeslice::test::ScratchDirTest
+{
+protected:
+	std::string rigFile(const std::string &text)
+	{
+		return timeslice::test::writeFile(dir_ / "rig.yaml", text).string();
+	}
+	std::string takes() const { return (dir_ / "takes").string(); }
+};
+
+} // namespace
+
+TEST_F(CaptureCli, CamerasListsTheVirtualBackend)
+{
+	const CliRun all = run("cameras");
+	EXPECT_EQ(all.exitCode, 0) << all.output;
+	EXPECT_NE(all.output.find("virtual"), std::string::npos);
+	EXPECT_NE(all.output.find("bayer_rggb8"), std::string::npos);
+	const CliRun bad = run("cameras --backend nosuch");
+	EXPECT_NE(bad.exitCode, 0);
+	EXPECT_NE(bad.output.find("unknown camera backend 'nosuch'"), std::string::npos)
+	        << bad.output;
+}
+
+TEST_F(CaptureCli, RecordInfoAndFrames)
+{
+	const std::string rig = rigFile(timeslice::test::smallVirtualRig(2, "bayer_rggb8"));
+	const CliRun rec = run("record " + rig + " --duration 10 --max-frames 6 --out " + takes() +
+	                       " --take t1");
+	ASSERT_EQ(rec.exitCode, 0) << rec.output;
+	EXPECT_NE(rec.output.find("6 frames"), std::string::npos) << rec.output;
+	const std::string take = takes() + "/t1";
+
+	const CliRun info = run("take info " + take + " --json", true);
+	ASSERT_EQ(info.exitCode, 0) << info.output;
+	const auto json = nlohmann::json::parse(info.out);
+	ASSERT_EQ(json["cameras"].size(), 2u);
+	EXPECT_EQ(json["cameras"][1]["frames"], 6);
+	EXPECT_EQ(json["cameras"][1]["dropped"], 0);
+	EXPECT_TRUE(json["cameras"][1]["device_interval"]["monotonic"].get<bool>());
+	EXPECT_NEAR(json["cameras"][1]["device_interval"]["mean_ms"].get<double>(), 1000.0 / 30,
+	            0.5);
+	EXPECT_TRUE(json["complete"].get<bool>());
+
+	const CliRun text = run("take info " + take);
+	EXPECT_EQ(text.exitCode, 0);
+	EXPECT_NE(text.output.find("c1"), std::string::npos);
+
+	const fs::path frames = dir_ / "frames";
+	const CliRun exp = run("take frames " + take + " --camera c1 -o " + frames.string());
+	ASSERT_EQ(exp.exitCode, 0) << exp.output;
+	int count = 0;
+	for (const auto &e : fs::directory_iterator(frames)) {
+		auto image = timeslice::core::readImage(e.path());
+		ASSERT_TRUE(image) << image.error().message;
+		EXPECT_EQ(image->cols, 64);
+		EXPECT_EQ(image->rows, 48);
+		++count;
+	}
+	EXPECT_EQ(count, 6);
+	// A second export into the same folder would overwrite: refused.
+	const CliRun again = run("take frames " + take + " --camera c1 -o " + frames.string());
+	EXPECT_NE(again.exitCode, 0);
+	EXPECT_NE(again.output.find("exists already"), std::string::npos);
+	const CliRun noCam =
+	        run("take frames " + take + " --camera c9 -o " + (dir_ / "x").string());
+	EXPECT_NE(noCam.exitCode, 0);
+	EXPECT_NE(noCam.output.find("no camera 'c9' (cameras: c0, c1)"), std::string::npos)
+	        << noCam.output;
+	EXPECT_FALSE(fs::exists(dir_ / "x"));
+}
+
+TEST_F(CaptureCli, RecordNeverOverwritesATake)
+{
+	const std::string rig = rigFile(timeslice::test::smallVirtualRig(1));
+	ASSERT_EQ(
+	        run("record " + rig + " --duration 1 --max-frames 3 --out " + takes() + " --take t")
+	                .exitCode,
+	        0);
+	const auto before = fs::file_size(takes() + "/t/c0/frames.raw");
+	const CliRun second = run("record " + rig + " --duration 1 --max-frames 9 --out " +
+	                          takes() + " --take t");
+	EXPECT_NE(second.exitCode, 0);
+	EXPECT_NE(second.output.find("never overwritten"), std::string::npos) << second.output;
+	EXPECT_EQ(fs::file_size(takes() + "/t/c0/frames.raw"), before);
+}
+
+TEST_F(CaptureCli, BadRigsStartNothing)
+{
+	struct Case {
+		std::string text, culprit;
+	};
+	const Case cases[] = {
+		{ "version: 1\ncameras:\n  - id: a\n    size: [1, 2\n", "rig.yaml:5:" },
+		{ "version: 1\ncameras:\n  - id: a\n    backend: gopro\n",
+		  "rig.yaml:4:14: camera 'a': unknown backend 'gopro'" },
+		{ "version: 1\ndefaults: { backend: virtual }\ncameras:\n  - id: a\n  - id: a\n",
+		  "rig.yaml:5:9: camera 'a': duplicate camera id" },
+		{ "version: 1\ndefaults: { backend: virtual }\ncameras:\n  - id: a\n    rate: -3\n",
+		  "rig.yaml:5:11: camera 'a': rate" },
+		{ "version: 1\ndefaults: { backend: virtual }\ncameras:\n  - id: a\n    device: "
+		  "cam9\n",
+		  "rig.yaml:5:13: camera 'a': virtual device 'cam9' does not exist" },
+	};
+	for (const auto &c : cases) {
+		const std::string rig = rigFile(c.text);
+		const CliRun r =
+		        run("record " + rig + " --duration 1 --out " + takes() + " --take t");
+		EXPECT_NE(r.exitCode, 0) << c.text;
+		EXPECT_NE(r.output.find(c.culprit), std::string::npos) << r.output;
+		EXPECT_FALSE(fs::exists(takes() + "/t")) << c.text;
+	}
+	const CliRun missing =
+	        run("record " + (dir_ / "none.yaml").string() + " --duration 1 --out " + takes());
+	EXPECT_NE(missing.exitCode, 0);
+	EXPECT_NE(missing.output.find("none.yaml: no such rig file"), std::string::npos);
+}
+
+TEST_F(CaptureCli, UnreadableTakesAreNamed)
+{
+	const CliRun none = run("take info " + (dir_ / "nothing").string());
+	EXPECT_NE(none.exitCode, 0);
+	EXPECT_NE(none.output.find("nothing: no such take folder"), std::string::npos)
+	        << none.output;
+	fs::create_directories(dir_ / "fake");
+	timeslice::test::writeFile(dir_ / "fake" / "manifest.json", "[1, 2");
+	const CliRun bad = run("take info " + (dir_ / "fake").string());
+	EXPECT_NE(bad.exitCode, 0);
+	EXPECT_NE(bad.output.find("fake/manifest.json: corrupt take manifest"), std::string::npos)
+	        << bad.output;
+}
+
+TEST_F(CaptureCli, SigintStopsARecordingCleanly)
+{
+	std::string text = timeslice::test::smallVirtualRig(2);
+	text.replace(text.find("paced: false"), 12, "paced: true");
+	const std::string rig = rigFile(text);
+	const std::string take = takes() + "/t";
+	const pid_t child = ::fork();
+	ASSERT_GE(child, 0);
+	if (child == 0) {
+		const std::string bin = exe().string();
+		::freopen("/dev/null", "w", stdout);
+		::execl(bin.c_str(), bin.c_str(), "record", rig.c_str(), "--duration", "0", "--out",
+		        takes().c_str(), "--take", "t", "--quiet", static_cast<char *>(nullptr));
+		::_exit(127);
+	}
+	// Wait for frames on disk, then Ctrl-C.
+	for (int i = 0; i < 1000; ++i) {
+		std::error_code ec;
+		const auto size = fs::file_size(timeslice::core::journalPath(take, "c1"), ec);
+		if (!ec && size > 16 + 5 * 48)
+			break;
+		std::this_thread::sleep_for(std::chrono::milliseconds(10));
+	}
+	::kill(child, SIGINT);
+	int status = 0;
+	ASSERT_EQ(::waitpid(child, &status, 0), child);
+	ASSERT_TRUE(WIFEXITED(status));
+	EXPECT_EQ(WEXITSTATUS(status), 0);
+	auto reader = timeslice::core::TakeReader::open(take);
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_TRUE(reader->manifest().complete);
+	EXPECT_EQ(reader->manifest().stopReason, "interrupted");
+	EXPECT_TRUE(reader->repairNote().empty());
+	EXPECT_GE(reader->manifest().cameras[1].frames, 5u);
+}
