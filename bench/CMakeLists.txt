@@ -5,5 +5,5 @@ file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 foreach(src ${benches})
   get_filename_component(name ${src} NAME_WE)
   timeslice_add_executable(${name} SRCS ${src}
-    LINK_LIBS timeslice_core timeslice_effects benchmark::benchmark)
+    LINK_LIBS timeslice_core timeslice_effects timeslice_capture benchmark::benchmark)
 endforeach()

@@ -65,17 +65,17 @@ public:
 				        "camera '" + config_.id +
 				                "': device lost (virtual failure after " +
 				                std::to_string(settings_.failAfter) + " frames)");
-			const std::uint64_t sequence = settings_.sequenceOf(index_);
-			const double t = settings_.timing.timeOf(sequence);
 			if (settings_.paced) {
-				// Start offsets may be negative: the clock starts at the
-				// earliest of them only in the sense that a frame due
-				// before start() is delivered at once.
-				const auto due =
-				        epoch_ + std::chrono::duration_cast<
-				                         std::chrono::steady_clock::duration>(
-				                         std::chrono::duration<double>(t));
-				if (wake_.wait_until(lock, due, [&] { return stopped_; }))
+				// Like a real sensor, the camera does not wait for its
+				// host: frames whose successor is already due were never
+				// delivered (the sequence numbers jump, and the recorder
+				// counts the gap) instead of arriving ever later.
+				const auto now = std::chrono::steady_clock::now();
+				while (dueAt(index_ + 1) <= now &&
+				       (settings_.failAfter == 0 ||
+				        index_ + 1 < settings_.failAfter))
+					++index_;
+				if (wake_.wait_until(lock, dueAt(index_), [&] { return stopped_; }))
 					return core::makeError(ErrorCode::Cancelled,
 					                       "camera '" + config_.id +
 					                               "' stopped");
@@ -105,6 +105,15 @@ public:
 	}
 
 private:
+	/// When frame \p index is due on the host clock (frames due before
+	/// start(), with negative offsets, are due at once).
+	std::chrono::steady_clock::time_point dueAt(std::uint64_t index) const
+	{
+		const double t = settings_.timing.timeOf(settings_.sequenceOf(index));
+		return epoch_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+		                        std::chrono::duration<double>(t));
+	}
+
 	CameraConfig config_;
 	VirtualCameraSettings settings_;
 	VirtualScene scene_;
