@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <ctime>
 #include <deque>
+#include <fstream>
 #include <mutex>
 #include <thread>
 
@@ -250,6 +251,33 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 	}
 }
 
+/// Writes \p track as a 32-bit float WAV file.
+Result<void> writeWav(const fs::path &path, const AudioTrack &track)
+{
+	std::ofstream out(path, std::ios::binary | std::ios::trunc);
+	auto u32 = [&](std::uint32_t v) { out.write(reinterpret_cast<const char *>(&v), 4); };
+	auto u16 = [&](std::uint16_t v) { out.write(reinterpret_cast<const char *>(&v), 2); };
+	const auto dataBytes = static_cast<std::uint32_t>(track.samples.size() * sizeof(float));
+	const auto channels = static_cast<std::uint16_t>(track.channels);
+	const auto rate = static_cast<std::uint32_t>(track.sampleRate);
+	out.write("RIFF", 4);
+	u32(36 + dataBytes);
+	out.write("WAVEfmt ", 8);
+	u32(16);
+	u16(3); // IEEE float
+	u16(channels);
+	u32(rate);
+	u32(rate * channels * 4);
+	u16(static_cast<std::uint16_t>(channels * 4));
+	u16(32);
+	out.write("data", 4);
+	u32(dataBytes);
+	out.write(reinterpret_cast<const char *>(track.samples.data()), dataBytes);
+	if (!out)
+		return core::makeError(ErrorCode::IoError, path.string() + ": cannot write audio");
+	return {};
+}
+
 core::TakeManifest initialManifest(const Rig &rig, const fs::path &takeDir,
                                    const RecorderOptions &options)
 {
@@ -430,6 +458,12 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 				                   "lost: " + cam.lostMessage } };
 		}
 		core::statsFromJournal(cam.records, t);
+		// A device with sound (a video file) keeps it beside the frames,
+		// for aligning cameras in time by cross-correlation.
+		if (auto track = cam.source->audio(); track && track->channels > 0) {
+			if (auto ok = writeWav(takeDir / t.id / "audio.wav", *track); !ok)
+				reason += "; " + ok.error().message;
+		}
 	}
 	if (anyLost && !reason.starts_with("free space") && !reason.starts_with("write failed"))
 		reason += " (a camera was lost; see its gaps)";

@@ -99,6 +99,15 @@ struct Frame {
 };
 using FramePtr = std::shared_ptr<const Frame>;
 
+/// \brief An audio track kept beside a camera's frames for time alignment
+/// (a video file's sound, cross-correlated against other cameras' sound).
+struct AudioTrack {
+	int sampleRate = 0; ///< Samples per second per channel.
+	int channels = 0;
+	std::int64_t startNs = 0; ///< Time of the first sample on the frames' device clock.
+	std::vector<float> samples; ///< Interleaved, in [-1, 1].
+};
+
 /// \brief An opened camera.
 ///
 /// \context start(), next() and the destructor are called from one thread;
@@ -122,6 +131,13 @@ public:
 	virtual Result<FramePtr> next() = 0;
 	/// \brief Stops streaming; idempotent.
 	virtual void stop() = 0;
+	/// \brief The device's audio track, where it has one (see Backend::supports("audio")).
+	/// \retval ErrorCode::Unsupported The device has no sound.
+	virtual Result<AudioTrack> audio()
+	{
+		return core::makeError(ErrorCode::Unsupported,
+		                       "camera '" + config().id + "' has no audio track");
+	}
 };
 
 /// \brief A camera backend: finds devices and opens them. Registered by
