@@ -36,6 +36,15 @@ if(TS_ENABLE_FFMPEG STREQUAL "ON" AND NOT TS_HAVE_FFMPEG)
   message(FATAL_ERROR "TS_ENABLE_FFMPEG=ON but FFmpeg's libraries were not found")
 endif()
 message(STATUS "FFmpeg (file backend): ${TS_HAVE_FFMPEG}")
+set(TS_ENABLE_ARAVIS AUTO CACHE STRING "aravis capture backend, GigE/USB3 Vision (AUTO, ON, OFF)")
+if(NOT TS_ENABLE_ARAVIS STREQUAL "OFF")
+  pkg_check_modules(TS_ARAVIS IMPORTED_TARGET aravis-0.8)
+endif()
+set(TS_HAVE_ARAVIS ${TS_ARAVIS_FOUND})
+if(TS_ENABLE_ARAVIS STREQUAL "ON" AND NOT TS_HAVE_ARAVIS)
+  message(FATAL_ERROR "TS_ENABLE_ARAVIS=ON but aravis-0.8 was not found")
+endif()
+message(STATUS "Aravis (aravis backend): ${TS_HAVE_ARAVIS}")
 
 # OpenCV 4.6's CMake config exports plain include directories; mark them as
 # system headers so their -Wdeprecated-enum-enum-conversion warnings under

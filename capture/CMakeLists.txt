@@ -12,6 +12,10 @@ if(TS_HAVE_FFMPEG)
   list(APPEND TS_CAPTURE_BACKENDS file)
   list(APPEND TS_CAPTURE_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
 endif()
+if(TS_HAVE_ARAVIS)
+  list(APPEND TS_CAPTURE_BACKENDS aravis)
+  list(APPEND TS_CAPTURE_PRIVATE_LIBS PkgConfig::TS_ARAVIS)
+endif()
 
 # The registry is an explicit, ordered table of the backends compiled in:
 # a generated source that names each backend's factory (TS_REGISTER_BACKEND),

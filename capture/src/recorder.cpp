@@ -350,6 +350,10 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 	for (std::size_t i = 0; i < cams.size(); ++i)
 		cams[i]->writer = &(*writer)->camera(i);
 
+	// The take's clock starts before the first camera does: a camera that
+	// takes long to start (a network camera) loses its first frames, the
+	// others do not gain extra ones.
+	const std::int64_t startNs = hostNowNs();
 	for (std::size_t i = 0; i < cams.size(); ++i)
 		if (auto ok = cams[i]->source->start(); !ok) {
 			for (std::size_t k = 0; k < i; ++k)
@@ -362,7 +366,6 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		}
 
 	StopFlag stop;
-	const std::int64_t startNs = hostNowNs();
 	const auto durationNs = static_cast<std::int64_t>(options.durationS * 1e9);
 	std::vector<std::jthread> threads;
 	for (auto &cam : cams) {
