@@ -45,6 +45,15 @@ if(TS_ENABLE_ARAVIS STREQUAL "ON" AND NOT TS_HAVE_ARAVIS)
   message(FATAL_ERROR "TS_ENABLE_ARAVIS=ON but aravis-0.8 was not found")
 endif()
 message(STATUS "Aravis (aravis backend): ${TS_HAVE_ARAVIS}")
+set(TS_ENABLE_V4L2 AUTO CACHE STRING "v4l2 capture backend, Linux kernel headers (AUTO, ON, OFF)")
+if(NOT TS_ENABLE_V4L2 STREQUAL "OFF")
+  include(CheckIncludeFileCXX)
+  check_include_file_cxx(linux/videodev2.h TS_HAVE_V4L2)
+endif()
+if(TS_ENABLE_V4L2 STREQUAL "ON" AND NOT TS_HAVE_V4L2)
+  message(FATAL_ERROR "TS_ENABLE_V4L2=ON but linux/videodev2.h was not found")
+endif()
+message(STATUS "V4L2 (v4l2 backend): ${TS_HAVE_V4L2}")
 
 # OpenCV 4.6's CMake config exports plain include directories; mark them as
 # system headers so their -Wdeprecated-enum-enum-conversion warnings under

@@ -12,6 +12,9 @@ if(TS_HAVE_FFMPEG)
   list(APPEND TS_CAPTURE_BACKENDS file)
   list(APPEND TS_CAPTURE_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
 endif()
+if(TS_HAVE_V4L2)
+  list(APPEND TS_CAPTURE_BACKENDS v4l2)
+endif()
 if(TS_HAVE_ARAVIS)
   list(APPEND TS_CAPTURE_BACKENDS aravis)
   list(APPEND TS_CAPTURE_PRIVATE_LIBS PkgConfig::TS_ARAVIS)
@@ -56,3 +59,9 @@ timeslice_add_library(timeslice_capture
   SRCS ${TS_CAPTURE_SRCS}
   PUBLIC_LINK_LIBS timeslice_core
   PRIVATE_LINK_LIBS ${TS_CAPTURE_PRIVATE_LIBS})
+# Backends with public entry points (v4l2's device interface) are announced
+# to users of the library, so their tests build only where they exist.
+foreach(backend ${TS_CAPTURE_BACKENDS})
+  string(TOUPPER ${backend} upper)
+  target_compile_definitions(timeslice_capture PUBLIC TS_CAPTURE_HAVE_${upper}=1)
+endforeach()

@@ -22,3 +22,5 @@ foreach(module core effects app capture)
       LINK_LIBS timeslice_core timeslice_effects timeslice_capture timeslice_test_support)
   endforeach()
 endforeach()
+# Tests that need a real device carry the label "hardware" (they skip without one).
+set_tests_properties(capture/v4l2_hardware PROPERTIES LABELS "capture;hardware")
