@@ -1,15 +1,19 @@
 // SPDX-License-Identifier: Apache-2.0
 // Copyright (C) 2026 The Timeslice authors
 //
-// capture_bench: records 4 and 8 paced virtual cameras at 1080p30, 8-bit
-// Bayer, written raw, and reports per camera the frames written against the
-// frames due, the drops, the CPU time per camera, and the writer's MB/s next
-// to a plain sequential write measured in the same run on the same disk.
+// capture_bench: records 4 and 8 paced cameras at 1080p30, 8-bit Bayer,
+// written raw, from the virtual backend and from Aravis' in-process fake
+// camera (Fake_1, one instance per camera; the GigE fake on loopback can run
+// only once per host), and reports per camera the frames written against
+// the frames due, the drops, the CPU time per camera, and the writer's MB/s
+// next to a plain sequential write measured in the same run on the same disk.
 //
-//   capture_bench [--duration S] [--cameras 4,8] [--out DIR] [--rate R] [--size WxH]
+//   capture_bench [--duration S] [--cameras 4,8] [--backends virtual,aravis]
+//                 [--out DIR] [--rate R] [--size WxH]
 //
 // The default duration is short (3 s) so the program can run in CI; the
 // 60-second figures are taken by hand: capture_bench --duration 60.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -33,6 +37,7 @@ namespace {
 struct Args {
 	double duration = 3;
 	std::vector<int> cameras { 4, 8 };
+	std::vector<std::string> backends { "virtual", "aravis" };
 	fs::path out;
 	double rate = 30;
 	int width = 1920, height = 1080;
@@ -44,6 +49,17 @@ double cpuSeconds()
 	::getrusage(RUSAGE_SELF, &u);
 	return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
 	       static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+}
+
+std::vector<std::string> splitList(const std::string &list)
+{
+	std::vector<std::string> out;
+	for (std::size_t pos = 0; pos <= list.size();) {
+		const std::size_t comma = std::min(list.find(',', pos), list.size());
+		out.push_back(list.substr(pos, comma - pos));
+		pos = comma + 1;
+	}
+	return out;
 }
 
 /// Writes 8 MB blocks to a file in \p dir for \p seconds (buffered, as the
@@ -77,25 +93,28 @@ std::pair<double, double> sequentialWrite(const fs::path &dir, double seconds)
 		 static_cast<double>(bytes) / 1e6 / withSync };
 }
 
-capture::Rig benchRig(int cameras, const Args &args)
+capture::Rig benchRig(const std::string &backend, int cameras, const Args &args)
 {
 	capture::Rig rig;
-	rig.name = "bench-" + std::to_string(cameras) + "cam";
+	rig.name = "bench-" + backend + "-" + std::to_string(cameras) + "cam";
 	rig.recording.queueDepth = 32;
 	rig.recording.minFreeMb = 2048;
 	for (int i = 0; i < cameras; ++i) {
 		capture::CameraConfig c;
 		c.id = "cam" + std::to_string(i);
-		c.backend = "virtual";
+		c.backend = backend;
 		c.format = core::PixelFormat::BayerRggb8;
 		c.width = args.width;
 		c.height = args.height;
 		c.rate = args.rate;
 		c.position = i;
-		c.options = { { "seed", "11" },
-			      { "layout", "line" },
-			      { "jitter_us", "200" },
-			      { "start_offset_ms", std::to_string(3.7 * i) } };
+		if (backend == "virtual")
+			c.options = { { "seed", "11" },
+				      { "layout", "line" },
+				      { "jitter_us", "200" },
+				      { "start_offset_ms", std::to_string(3.7 * i) } };
+		else
+			c.device = "Fake_1";
 		rig.cameras.push_back(c);
 	}
 	rig.text = "# built by capture_bench\n";
@@ -118,14 +137,10 @@ bool parse(int argc, char **argv, Args &args)
 				return false;
 		} else if (a == "--cameras" && more) {
 			args.cameras.clear();
-			std::string list = argv[++i];
-			for (std::size_t pos = 0; pos <= list.size();) {
-				const std::size_t comma =
-				        std::min(list.find(',', pos), list.size());
-				args.cameras.push_back(
-				        std::atoi(list.substr(pos, comma - pos).c_str()));
-				pos = comma + 1;
-			}
+			for (const auto &n : splitList(argv[++i]))
+				args.cameras.push_back(std::atoi(n.c_str()));
+		} else if (a == "--backends" && more) {
+			args.backends = splitList(argv[++i]);
 		} else
 			return false;
 	}
@@ -139,8 +154,8 @@ int main(int argc, char **argv)
 	Args args;
 	if (!parse(argc, argv, args)) {
 		std::fprintf(stderr,
-		             "usage: capture_bench [--duration S] [--cameras 4,8] [--out DIR] "
-		             "[--rate R] [--size WxH]\n");
+		             "usage: capture_bench [--duration S] [--cameras 4,8] "
+		             "[--backends virtual,aravis] [--out DIR] [--rate R] [--size WxH]\n");
 		return 2;
 	}
 	const bool ownOut = args.out.empty();
@@ -165,46 +180,57 @@ int main(int argc, char **argv)
 	            seqSeconds, seqBuffered, seqSynced);
 
 	int status = 0;
-	for (int cameras : args.cameras) {
-		const capture::Rig rig = benchRig(cameras, args);
-		const fs::path take = args.out / rig.name;
-		fs::remove_all(take, ec);
-		capture::RecorderOptions options;
-		options.durationS = args.duration;
-		const double cpu0 = cpuSeconds();
-		const auto t0 = std::chrono::steady_clock::now();
-		auto summary = capture::record(rig, take, options);
-		const double wall =
-		        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-		                .count();
-		const double cpu = cpuSeconds() - cpu0;
-		if (!summary) {
-			std::printf("%d cameras: %s\n", cameras, summary.error().message.c_str());
-			status = 1;
-			continue;
+	const auto built = capture::backendNames();
+	for (const auto &backend : args.backends)
+		for (int cameras : args.cameras) {
+			if (std::find(built.begin(), built.end(), backend) == built.end()) {
+				std::printf("%s: not in this build, skipped\n", backend.c_str());
+				break;
+			}
+			const capture::Rig rig = benchRig(backend, cameras, args);
+			const fs::path take = args.out / rig.name;
+			fs::remove_all(take, ec);
+			capture::RecorderOptions options;
+			options.durationS = args.duration;
+			const double cpu0 = cpuSeconds();
+			const auto t0 = std::chrono::steady_clock::now();
+			auto summary = capture::record(rig, take, options);
+			const double wall =
+			        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+			                .count();
+			const double cpu = cpuSeconds() - cpu0;
+			if (!summary) {
+				std::printf("%s, %d cameras: %s\n", backend.c_str(), cameras,
+				            summary.error().message.c_str());
+				status = 1;
+				continue;
+			}
+			const double due = args.duration * args.rate;
+			std::uint64_t bytes = 0, dropped = 0;
+			std::printf("%s, %d cameras (%s):\n", backend.c_str(), cameras,
+			            summary->manifest.stopReason.c_str());
+			for (const auto &c : summary->manifest.cameras) {
+				bytes += c.frames * core::frameBytes(c.format, c.width, c.height);
+				dropped += c.dropped;
+				std::printf("  %-6s %6llu frames (due %.0f)  %4llu dropped  %llu "
+				            "skipped\n",
+				            c.id.c_str(), static_cast<unsigned long long>(c.frames),
+				            due, static_cast<unsigned long long>(c.dropped),
+				            static_cast<unsigned long long>(c.sequenceGaps));
+			}
+			std::printf(
+			        "  total %llu dropped; CPU %.2f s in %.2f s = %.0f%% of one core, "
+			        "%.0f%% "
+			        "per camera; writer %.0f MB/s (%.0f%% of the buffered sequential "
+			        "write, %.0f%% with fsync)\n",
+			        static_cast<unsigned long long>(dropped), cpu, wall,
+			        100 * cpu / wall, 100 * cpu / wall / cameras,
+			        static_cast<double>(bytes) / 1e6 / wall,
+			        100 * static_cast<double>(bytes) / 1e6 / wall / seqBuffered,
+			        100 * static_cast<double>(bytes) / 1e6 / wall / seqSynced);
+			std::fflush(stdout);
+			fs::remove_all(take, ec);
 		}
-		const double due = args.duration * args.rate;
-		std::uint64_t bytes = 0, dropped = 0;
-		std::printf("%d cameras (%s):\n", cameras, summary->manifest.stopReason.c_str());
-		for (const auto &c : summary->manifest.cameras) {
-			bytes += c.frames * core::frameBytes(c.format, c.width, c.height);
-			dropped += c.dropped;
-			std::printf("  %-6s %6llu frames (due %.0f)  %4llu dropped  %llu skipped\n",
-			            c.id.c_str(), static_cast<unsigned long long>(c.frames), due,
-			            static_cast<unsigned long long>(c.dropped),
-			            static_cast<unsigned long long>(c.sequenceGaps));
-		}
-		std::printf(
-		        "  total %llu dropped; CPU %.2f s in %.2f s = %.0f%% of one core, %.0f%% "
-		        "per camera; writer %.0f MB/s (%.0f%% of the buffered sequential "
-		        "write, %.0f%% with fsync)\n",
-		        static_cast<unsigned long long>(dropped), cpu, wall, 100 * cpu / wall,
-		        100 * cpu / wall / cameras, static_cast<double>(bytes) / 1e6 / wall,
-		        100 * static_cast<double>(bytes) / 1e6 / wall / seqBuffered,
-		        100 * static_cast<double>(bytes) / 1e6 / wall / seqSynced);
-		std::fflush(stdout);
-		fs::remove_all(take, ec);
-	}
 	if (ownOut)
 		fs::remove_all(args.out, ec);
 	return status;
