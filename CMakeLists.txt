@@ -54,6 +54,15 @@ if(TS_ENABLE_V4L2 STREQUAL "ON" AND NOT TS_HAVE_V4L2)
   message(FATAL_ERROR "TS_ENABLE_V4L2=ON but linux/videodev2.h was not found")
 endif()
 message(STATUS "V4L2 (v4l2 backend): ${TS_HAVE_V4L2}")
+set(TS_ENABLE_LIBCAMERA AUTO CACHE STRING "libcamera capture backend (AUTO, ON, OFF)")
+if(NOT TS_ENABLE_LIBCAMERA STREQUAL "OFF")
+  pkg_check_modules(TS_LIBCAMERA IMPORTED_TARGET libcamera)
+endif()
+set(TS_HAVE_LIBCAMERA ${TS_LIBCAMERA_FOUND})
+if(TS_ENABLE_LIBCAMERA STREQUAL "ON" AND NOT TS_HAVE_LIBCAMERA)
+  message(FATAL_ERROR "TS_ENABLE_LIBCAMERA=ON but libcamera was not found")
+endif()
+message(STATUS "libcamera (libcamera backend): ${TS_HAVE_LIBCAMERA}")
 
 # OpenCV 4.6's CMake config exports plain include directories; mark them as
 # system headers so their -Wdeprecated-enum-enum-conversion warnings under

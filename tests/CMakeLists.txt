@@ -23,4 +23,4 @@ foreach(module core effects app capture)
   endforeach()
 endforeach()
 # Tests that need a real device carry the label "hardware" (they skip without one).
-set_tests_properties(capture/v4l2_hardware PROPERTIES LABELS "capture;hardware")
+set_tests_properties(capture/v4l2_hardware capture/libcamera_hardware PROPERTIES LABELS "capture;hardware")
