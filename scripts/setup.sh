@@ -14,6 +14,8 @@ packages=(
 	libopenimageio-dev openimageio-tools
 	libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
 	ffmpeg
+	libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libswresample-dev
+	libaravis-dev libusb-1.0-0-dev aravis-tools aravis-tools-cli libcamera-dev libv4l-dev
 )
 
 missing=()

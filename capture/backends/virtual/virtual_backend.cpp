@@ -66,12 +66,13 @@ public:
 				                "': device lost (virtual failure after " +
 				                std::to_string(settings_.failAfter) + " frames)");
 			if (settings_.paced) {
-				// Like a real sensor, the camera does not wait for its
-				// host: frames whose successor is already due were never
-				// delivered (the sequence numbers jump, and the recorder
-				// counts the gap) instead of arriving ever later.
+				// Like a real camera, it does not wait for its host: frames
+				// are exposed at their times and held in a few buffers (as
+				// a driver's queue holds them). A frame whose buffer was
+				// needed again before the host took it is lost: the
+				// sequence numbers jump, and the recorder counts the gap.
 				const auto now = std::chrono::steady_clock::now();
-				while (dueAt(index_ + 1) <= now &&
+				while (dueAt(index_ + settings_.buffers) <= now &&
 				       (settings_.failAfter == 0 ||
 				        index_ + 1 < settings_.failAfter))
 					++index_;

@@ -368,7 +368,7 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 	static const std::set<std::string> known = { "seed",       "objects",         "layout",
 		                                     "step_deg",   "radius_m",        "spacing_m",
 		                                     "paced",      "start_offset_ms", "jitter_us",
-		                                     "fail_after", "skip_every" };
+		                                     "fail_after", "skip_every",      "buffers" };
 	for (const auto &[key, value] : config.options)
 		if (!known.contains(key)) {
 			std::string list;
@@ -392,7 +392,8 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 	s.view.angleDeg = config.angleDeg;
 	s.view.brightness = (config.exposureUs > 0 ? config.exposureUs / 10000.0 : 1.0) *
 	                    (config.gain > 0 ? std::pow(10.0, config.gain / 20.0) : 1.0);
-	double seed = 7, objects = 4, offsetMs = 0, jitterUs = 0, failAfter = 0, skipEvery = 0;
+	double seed = 7, objects = 4, offsetMs = 0, jitterUs = 0, failAfter = 0, skipEvery = 0,
+	       buffers = 4;
 	struct NumberOption {
 		const char *key;
 		double *value;
@@ -408,6 +409,7 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 		{ "jitter_us", &jitterUs, 0, 1e6 },
 		{ "fail_after", &failAfter, 0, 1e12 },
 		{ "skip_every", &skipEvery, 0, 1e12 },
+		{ "buffers", &buffers, 1, 1024 },
 	};
 	for (const auto &n : numbers) {
 		auto v = config.numberOption(n.key, *n.value);
@@ -454,6 +456,7 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 		                                " frames/s (keep it under half a frame interval)");
 	s.failAfter = static_cast<std::uint64_t>(failAfter);
 	s.skipEvery = static_cast<std::uint64_t>(skipEvery);
+	s.buffers = static_cast<std::uint64_t>(buffers);
 	return s;
 }
 

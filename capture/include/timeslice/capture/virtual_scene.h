@@ -114,7 +114,9 @@ struct VirtualTiming {
 /// radius_m, spacing_m, start_offset_ms, jitter_us, paced (true | false:
 /// deliver frames at their timestamps or as fast as possible), fail_after
 /// (frames; then the camera reports itself lost), skip_every (frames; the
-/// device skips one sequence number after every so many).
+/// device skips one sequence number after every so many), buffers (frames
+/// a paced camera holds for a late host, like a driver's buffer queue;
+/// default 4: a frame later than that is skipped).
 struct VirtualCameraSettings {
 	VirtualSceneOptions scene;
 	VirtualView view;
@@ -123,6 +125,7 @@ struct VirtualCameraSettings {
 	bool paced = true;
 	std::uint64_t failAfter = 0; ///< 0: never.
 	std::uint64_t skipEvery = 0; ///< 0: never.
+	std::uint64_t buffers = 4; ///< Frames held for a late host (paced only).
 
 	/// \brief The sequence number of the \p index-th delivered frame.
 	std::uint64_t sequenceOf(std::uint64_t index) const;
