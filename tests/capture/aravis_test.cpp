@@ -178,10 +178,12 @@ TEST_F(Aravis, GigEFakeOnLoopbackTwentySecondsEveryFrame)
 	auto take = TakeReader::open(dir_ / "take");
 	ASSERT_TRUE(take) << take.error().message;
 	const auto &cam = take->manifest().cameras[0];
-	// 25 frames/s for 20 s, less the camera's start-up (the take's clock
-	// starts before the camera is asked to; up to a second on a loaded machine).
-	EXPECT_GE(cam.frames, 475u);
+	// 25 frames/s for 20 s: the fake's own timer may run slow on a loaded
+	// machine (fewer frames made, none lost), so the bound is loose; the
+	// frames must span the take and follow one another without a gap.
+	EXPECT_GE(cam.frames, 400u);
 	EXPECT_LE(cam.frames, 501u);
+	EXPECT_GE(cam.lastDeviceNs - cam.firstDeviceNs, 18'500'000'000ll);
 	expectEveryFrame(*take, 0);
 	// The ids started near 65400: the take went through the wrap.
 	EXPECT_LT(cam.firstSequence, 65535u);

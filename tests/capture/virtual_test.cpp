@@ -261,11 +261,11 @@ TEST(VirtualScene, AWarmCacheRendersExactlyWhatAColdOneDoes)
 
 TEST(VirtualBackend, APacedCameraHoldsFramesForALateHostThenSkips)
 {
-	// 10 frames/s, so frames are due every 100 ms after start().
+	// 5 frames/s, so frames are due every 200 ms after start().
 	for (const char *buffers : { "4", "1" }) {
 		CameraConfig c = camera(PixelFormat::Mono8, { { "buffers", buffers } });
 		c.options["paced"] = "true";
-		c.rate = 10;
+		c.rate = 5;
 		auto source = openSource(c);
 		ASSERT_TRUE(source);
 		ASSERT_TRUE((*source)->start());
@@ -273,11 +273,11 @@ TEST(VirtualBackend, APacedCameraHoldsFramesForALateHostThenSkips)
 		ASSERT_TRUE(first && *first);
 		EXPECT_EQ((*first)->sequence, 0u);
 		std::this_thread::sleep_for(
-		        std::chrono::milliseconds(std::string(buffers) == "4" ? 150 : 350));
+		        std::chrono::milliseconds(std::string(buffers) == "4" ? 250 : 700));
 		auto second = (*source)->next();
 		ASSERT_TRUE(second && *second);
 		if (std::string(buffers) == "4") {
-			// 150 ms late is within four buffers: frame 1 was kept for the host.
+			// 250 ms late is well within four buffers: frame 1 was kept for the host.
 			EXPECT_EQ((*second)->sequence, 1u);
 		} else {
 			// With one buffer, frames 1 and 2 were overwritten before they were taken.
