@@ -640,6 +640,10 @@ Result<TakeReader> TakeReader::open(const fs::path &dir, OpenOptions options)
 		}
 		TakeCamera rebuilt = cam;
 		statsFromJournal(kept, rebuilt);
+		// A recorder that closed the take counted frames it could no longer
+		// journal (after a write error) as dropped: keep that count.
+		if (reader.manifest_.complete)
+			rebuilt.dropped = std::max(rebuilt.dropped, cam.dropped);
 		if (trimmed || !sameStats(rebuilt, cam) || framesBytes > frameEnd)
 			needsRepair = true;
 		if (options.repair && needsRepair) {

@@ -7,11 +7,15 @@
 #include "timeslice/capture/recorder.h"
 
 #include <atomic>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/statvfs.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "capture_test_support.h"
 #include "test_support.h"
@@ -255,5 +259,42 @@ TEST_F(Recorder, AStopRequestEndsAPacedTakeWithStatus)
 	auto reader = TakeReader::open(take());
 	ASSERT_TRUE(reader);
 	EXPECT_TRUE(reader->manifest().complete);
+	expectGroundTruth(*reader, r);
+}
+
+TEST_F(Recorder, AWriteErrorStopsTheTakeCleanly)
+{
+	// A child whose files may not grow past 1 MB: writes fail with EFBIG as
+	// they would with ENOSPC on a full disk.
+	std::string text = timeslice::test::smallVirtualRig(2, "bgr8");
+	text.replace(text.find("[64, 48]"), 8, "[320, 240]");
+	const Rig r = rig(text);
+	const pid_t child = ::fork();
+	ASSERT_GE(child, 0);
+	if (child == 0) {
+		std::signal(SIGXFSZ, SIG_IGN);
+		const rlimit limit { 1 << 20, 1 << 20 };
+		::setrlimit(RLIMIT_FSIZE, &limit);
+		RecorderOptions options;
+		options.maxFramesPerCamera = 100; // 23 MB per camera
+		auto summary = record(r, take(), options);
+		const bool clean = summary && summary->manifest.complete &&
+		                   summary->manifest.stopReason.starts_with("write failed");
+		::_exit(clean ? 0 : 1);
+	}
+	int status = 0;
+	ASSERT_EQ(::waitpid(child, &status, 0), child);
+	ASSERT_TRUE(WIFEXITED(status));
+	EXPECT_EQ(WEXITSTATUS(status), 0) << "the recorder did not stop cleanly on a write error";
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_TRUE(reader->manifest().complete);
+	EXPECT_NE(reader->manifest().stopReason.find("File too large"), std::string::npos)
+	        << reader->manifest().stopReason;
+	for (const auto &cam : reader->manifest().cameras) {
+		EXPECT_GT(cam.frames, 0u);
+		EXPECT_LT(cam.frames, 100u);
+	}
+	// What was acknowledged before the error reads back bit-exact.
 	expectGroundTruth(*reader, r);
 }
