@@ -4,7 +4,7 @@ file(GLOB TS_APP_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER TS_APP_SRCS EXCLUDE REGEX "/view_main\\.cpp$")
 timeslice_add_executable(timeslice
   SRCS ${TS_APP_SRCS}
-  LINK_LIBS timeslice_core timeslice_effects CLI11::CLI11 Threads::Threads)
+  LINK_LIBS timeslice_core timeslice_effects timeslice_capture CLI11::CLI11 Threads::Threads)
 target_include_directories(timeslice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
 # timeslice-view: the real-time GLFW viewer (needs an X server; tests run it

@@ -13,13 +13,13 @@ endif()
 add_library(timeslice_test_support INTERFACE)
 target_include_directories(timeslice_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-foreach(module core effects app)
+foreach(module core effects app capture)
   file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
   foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
     string(REGEX REPLACE "_test$" "" name ${name})
     timeslice_add_test(${module} ${name} ${src}
-      LINK_LIBS timeslice_core timeslice_effects timeslice_test_support)
+      LINK_LIBS timeslice_core timeslice_effects timeslice_capture timeslice_test_support)
   endforeach()
 endforeach()
 
@@ -36,3 +36,6 @@ add_test(NAME effects/missing_shader
 set_tests_properties(effects/missing_shader PROPERTIES
   PASS_REGULAR_EXPRESSION "no_such_shader\\.frag[ \n]+is[ \n]+missing"
   LABELS effects)
+
+# Tests that need a real device carry the label "hardware" (they skip without one).
+set_tests_properties(capture/v4l2_hardware capture/libcamera_hardware PROPERTIES LABELS "capture;hardware")
