@@ -645,57 +645,61 @@ cv::Mat connectedness(const cv::Mat &displacement, int radius)
 	return out;
 }
 
+core::Result<void> checkLayers(const std::vector<WarpLayer> &layers, const std::string &caller)
+{
+	if (layers.empty())
+		return invalid(caller + ": no layers");
+	const cv::Mat &first = layers.front().image;
+	if (first.empty() || first.type() != CV_8UC3)
+		return invalid(caller + ": layer 0 image must be a non-empty CV_8UC3, got " +
+		               describe(first));
+	double sum = 0.0;
+	for (std::size_t i = 0; i < layers.size(); ++i) {
+		const WarpLayer &layer = layers[i];
+		const std::string name = caller + ": layer " + std::to_string(i);
+		if (layer.image.type() != CV_8UC3 || layer.image.size() != first.size())
+			return invalid(name + " image must be CV_8UC3 of " + describe(first) +
+			               "'s size, got " + describe(layer.image));
+		if (layer.displacement.type() != CV_32FC2 ||
+		    layer.displacement.size() != first.size())
+			return invalid(name +
+			               " displacement must be CV_32FC2 of the image size, got " +
+			               describe(layer.displacement));
+		if (!cv::checkRange(layer.displacement, true))
+			return invalid(name + " displacement has non-finite (NaN or inf) entries");
+		if (!std::isfinite(layer.weight) || layer.weight < 0.0f)
+			return invalid(name + " weight must be finite and >= 0, got " +
+			               std::to_string(layer.weight));
+		if (!layer.confidence.empty() &&
+		    (layer.confidence.type() != CV_32FC1 ||
+		     layer.confidence.size() != first.size() ||
+		     !cv::checkRange(layer.confidence, true, nullptr, 0.0, 1.0 + 1e-6)))
+			return invalid(
+			        name +
+			        " confidence must be CV_32FC1 of the image size with values in "
+			        "[0, 1], got " +
+			        describe(layer.confidence));
+		sum += layer.weight;
+	}
+	if (std::abs(sum - 1.0) > 1e-4)
+		return invalid(caller + ": layer weights must sum to 1 (within 1e-4), got " +
+		               std::to_string(sum));
+	return {};
+}
+
 core::Result<cv::Mat> renderLayers(const std::vector<WarpLayer> &layers,
                                    const RenderOptions &options)
 {
 	try {
 		if (auto problem = checkOptions(options))
 			return invalid(*problem);
-		if (layers.empty())
-			return invalid("renderLayers: no layers");
-		const cv::Mat &first = layers.front().image;
-		if (first.empty() || first.type() != CV_8UC3)
-			return invalid(
-			        "renderLayers: layer 0 image must be a non-empty CV_8UC3, got " +
-			        describe(first));
-		double sum = 0.0;
+		if (auto ok = checkLayers(layers, "renderLayers"); !ok)
+			return std::unexpected(ok.error());
 		std::vector<LayerInput> inputs;
 		inputs.reserve(layers.size());
-		for (std::size_t i = 0; i < layers.size(); ++i) {
-			const WarpLayer &layer = layers[i];
-			const std::string name = "renderLayers: layer " + std::to_string(i);
-			if (layer.image.type() != CV_8UC3 || layer.image.size() != first.size())
-				return invalid(name + " image must be CV_8UC3 of " +
-				               describe(first) + "'s size, got " +
-				               describe(layer.image));
-			if (layer.displacement.type() != CV_32FC2 ||
-			    layer.displacement.size() != first.size())
-				return invalid(
-				        name +
-				        " displacement must be CV_32FC2 of the image size, got " +
-				        describe(layer.displacement));
-			if (!cv::checkRange(layer.displacement, true))
-				return invalid(name +
-				               " displacement has non-finite (NaN or inf) entries");
-			if (!std::isfinite(layer.weight) || layer.weight < 0.0f)
-				return invalid(name + " weight must be finite and >= 0, got " +
-				               std::to_string(layer.weight));
-			if (!layer.confidence.empty() &&
-			    (layer.confidence.type() != CV_32FC1 ||
-			     layer.confidence.size() != first.size() ||
-			     !cv::checkRange(layer.confidence, true, nullptr, 0.0, 1.0 + 1e-6)))
-				return invalid(name +
-				               " confidence must be CV_32FC1 of the image size "
-				               "with values in [0, 1], got " +
-				               describe(layer.confidence));
-			sum += layer.weight;
+		for (const WarpLayer &layer : layers)
 			inputs.push_back(LayerInput { layer.image, layer.displacement, 1.0f,
 			                              layer.weight, false, layer.confidence });
-		}
-		if (std::abs(sum - 1.0) > 1e-4)
-			return invalid(
-			        "renderLayers: layer weights must sum to 1 (within 1e-4), got " +
-			        std::to_string(sum));
 		return render(inputs, options);
 	} catch (const cv::Exception &e) {
 		return invalid(std::string("renderLayers: OpenCV error: ") + e.what());

@@ -257,12 +257,6 @@ Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth 
 	return Framebuffer(name);
 }
 
-std::string describe(const cv::Mat &m)
-{
-	return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " " +
-	       cv::typeToString(m.type());
-}
-
 } // namespace
 
 core::Validation GlRendererOptions::validate()
@@ -723,54 +717,24 @@ core::Result<cv::Mat> GlRenderer::renderLayers(const std::vector<WarpLayer> &lay
                                                const RenderOptions &options)
 {
 	try {
-		if (layers.empty() || layers.size() > 4)
+		if (layers.size() > 4)
 			return invalid("GL renderer: 1 to 4 layers are needed, got " +
 			               std::to_string(layers.size()));
 		RenderOptions checked = options;
 		if (const core::Validation v = checked.validate(); !v.ok())
 			return invalid("render options: " + v.message);
+		if (auto ok = checkLayers(layers, "GL renderer"); !ok)
+			return std::unexpected(ok.error());
 		const std::size_t n = layers.size();
-		const cv::Mat &first = layers.front().image;
-		if (first.empty() || first.type() != CV_8UC3)
-			return invalid(
-			        "GL renderer: layer 0 image must be a non-empty CV_8UC3, got " +
-			        describe(first));
 		std::vector<cv::Mat> imageList(n), confidenceList(n);
 		std::vector<std::vector<cv::Mat>> fieldMatrix(n, std::vector<cv::Mat>(n));
 		std::vector<float> weights(n);
 		for (std::size_t i = 0; i < n; ++i) {
-			const WarpLayer &layer = layers[i];
-			const std::string name = "GL renderer: layer " + std::to_string(i);
-			if (layer.image.type() != CV_8UC3 || layer.image.size() != first.size())
-				return invalid(name + " image must be CV_8UC3 of " +
-				               describe(first) + "'s size, got " +
-				               describe(layer.image));
-			if (layer.displacement.type() != CV_32FC2 ||
-			    layer.displacement.size() != first.size())
-				return invalid(
-				        name +
-				        " displacement must be CV_32FC2 of the image size, got " +
-				        describe(layer.displacement));
-			if (!cv::checkRange(layer.displacement, true))
-				return invalid(name +
-				               " displacement has non-finite (NaN or inf) entries");
-			if (!layer.confidence.empty() &&
-			    (layer.confidence.type() != CV_32FC1 ||
-			     layer.confidence.size() != first.size() ||
-			     !cv::checkRange(layer.confidence, true, nullptr, 0.0, 1.0 + 1e-6)))
-				return invalid(
-				        name +
-				        " confidence must be CV_32FC1 of the image size with "
-				        "values in [0, 1], got " +
-				        describe(layer.confidence));
-			imageList[i] = layer.image;
-			fieldMatrix[i][i] = layer.displacement;
-			confidenceList[i] = layer.confidence;
-			weights[i] = layer.weight;
+			imageList[i] = layers[i].image;
+			fieldMatrix[i][i] = layers[i].displacement;
+			confidenceList[i] = layers[i].confidence;
+			weights[i] = layers[i].weight;
 		}
-		// One layer: checkWeights() wants at least the layer count only.
-		if (auto ok = checkWeights(weights, n); !ok)
-			return std::unexpected(ok.error());
 		if (auto ok = impl_->upload(imageList, fieldMatrix, confidenceList, true); !ok)
 			return std::unexpected(ok.error());
 		if (auto ok = impl_->drawTerms(weights, checked); !ok)

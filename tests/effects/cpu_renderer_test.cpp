@@ -19,6 +19,7 @@ namespace timeslice::effects {
 namespace {
 
 using test::constantField;
+using test::realisticField;
 using test::texturedImage;
 
 double maxAbsDiff(const cv::Mat &a, const cv::Mat &b)
@@ -32,26 +33,6 @@ cv::Mat linearBlend(const cv::Mat &a, const cv::Mat &b, double alpha)
 	cv::Mat out;
 	cv::addWeighted(a, 1.0 - alpha, b, alpha, 0.0, out);
 	return out;
-}
-
-/// A smooth random field (amplitude pixels) plus rectangles moving rigidly:
-/// the kind of field the solver produces, with motion discontinuities.
-cv::Mat realisticField(cv::Size size, unsigned seed, float amplitude)
-{
-	cv::RNG rng(seed);
-	cv::Mat coarse(size.height / 60 + 2, size.width / 60 + 2, CV_32FC2);
-	rng.fill(coarse, cv::RNG::UNIFORM, cv::Scalar::all(-amplitude), cv::Scalar::all(amplitude));
-	cv::Mat field;
-	cv::resize(coarse, field, size, 0, 0, cv::INTER_CUBIC);
-	for (int i = 0; i < 3; ++i) {
-		const cv::Point corner(rng.uniform(0, size.width * 3 / 4),
-		                       rng.uniform(0, size.height * 3 / 4));
-		const cv::Size extent(size.width / 5, size.height / 5);
-		const cv::Scalar motion(rng.uniform(-3.0f * amplitude, 3.0f * amplitude),
-		                        rng.uniform(-3.0f * amplitude, 3.0f * amplitude));
-		field(cv::Rect(corner, extent) & cv::Rect(cv::Point(0, 0), size)).setTo(motion);
-	}
-	return field;
 }
 
 /// Image a: background with a foreground disk or square; b: the same with the

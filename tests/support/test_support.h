@@ -72,6 +72,26 @@ inline cv::Mat sampleAlong(const cv::Mat &image, const cv::Mat &flow)
 	return out;
 }
 
+/// A smooth random field (amplitude pixels) plus rectangles moving rigidly:
+/// the kind of field the solver produces, with motion discontinuities.
+inline cv::Mat realisticField(cv::Size size, unsigned seed, float amplitude)
+{
+	cv::RNG rng(seed);
+	cv::Mat coarse(size.height / 60 + 2, size.width / 60 + 2, CV_32FC2);
+	rng.fill(coarse, cv::RNG::UNIFORM, cv::Scalar::all(-amplitude), cv::Scalar::all(amplitude));
+	cv::Mat field;
+	cv::resize(coarse, field, size, 0, 0, cv::INTER_CUBIC);
+	for (int i = 0; i < 3; ++i) {
+		const cv::Point corner(rng.uniform(0, size.width * 3 / 4),
+		                       rng.uniform(0, size.height * 3 / 4));
+		const cv::Size extent(size.width / 5, size.height / 5);
+		const cv::Scalar motion(rng.uniform(-3.0f * amplitude, 3.0f * amplitude),
+		                        rng.uniform(-3.0f * amplitude, 3.0f * amplitude));
+		field(cv::Rect(corner, extent) & cv::Rect(cv::Point(0, 0), size)).setTo(motion);
+	}
+	return field;
+}
+
 /// A constant field.
 inline cv::Mat constantField(cv::Size size, float u, float v)
 {

@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The Timeslice authors
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -39,6 +40,14 @@ struct WarpLayer {
 	/// multiplied into the connectedness (empty = 1 everywhere).
 	cv::Mat confidence;
 };
+
+/// \brief The checks renderLayers() makes (shared by the GL renderer):
+/// at least one layer, CV_8UC3 images and finite CV_32FC2 displacements of
+/// one size, weights finite, >= 0 and summing to 1 within 1e-4, confidence
+/// CV_32FC1 in [0, 1] or empty.
+/// \retval core::ErrorCode::InvalidArgument The first problem, prefixed by
+///         \p caller and naming the layer.
+core::Result<void> checkLayers(const std::vector<WarpLayer> &layers, const std::string &caller);
 
 /// \brief Forward-warps each layer's per-pixel triangle mesh by its
 /// displacement (z-buffer: larger motion magnitude in front), weights it by
