@@ -35,6 +35,7 @@ struct ViewArgs {
 	std::filesystem::path screenshot;
 	bool noFeather = false;
 	float meshTolerance = effects::GlRendererOptions {}.meshTolerance;
+	std::string renderer = "auto";
 	app::SolveArgs solve;
 };
 
@@ -167,16 +168,44 @@ int run(const ViewArgs &args)
 	glfwMakeContextCurrent(window);
 	glfwSwapInterval(0); // show the renderer's own rate, not the display's
 
+	// GL renders straight into a texture; the CPU reference (faster than
+	// software GL on a machine without a GPU) renders into host memory and
+	// the frame is uploaded into a texture of the same layout.
+	const auto *glName = reinterpret_cast<const char *>(glGetString(GL_RENDERER));
+	const std::string rendererName = glName ? glName : "";
+	const bool softwareGl = rendererName.find("llvmpipe") != std::string::npos ||
+	                        rendererName.find("softpipe") != std::string::npos ||
+	                        rendererName.find("swrast") != std::string::npos;
+	const bool onCpu = args.renderer == "cpu" || (args.renderer == "auto" && softwareGl);
 	effects::GlRendererOptions glOptions;
 	glOptions.meshTolerance = args.meshTolerance;
 	auto renderer = effects::GlRenderer::create(glOptions);
 	if (!renderer)
 		return app::fail(renderer.error());
-	if (auto ok = (*renderer)->setInput(input); !ok)
-		return app::fail(ok.error());
-	std::fprintf(stderr, "view: %s; %zu images %dx%d, upload %.0f ms\n",
-	             (*renderer)->description().c_str(), n, size.width, size.height,
-	             (*renderer)->timings().uploadMs);
+	GLuint cpuTexture = 0;
+	cv::Mat cpuFrame;
+	if (onCpu) {
+		glGenTextures(1, &cpuTexture);
+		glBindTexture(GL_TEXTURE_2D, cpuTexture);
+		glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+		glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+		glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, size.width, size.height, 0, GL_BGR,
+		             GL_UNSIGNED_BYTE, nullptr);
+		if (args.renderer == "auto")
+			std::fprintf(
+			        stderr,
+			        "view: GL is software here (%s): the CPU reference renderer is "
+			        "faster, using it (--renderer gl forces GL)\n",
+			        rendererName.c_str());
+		std::fprintf(stderr, "view: CPU reference renderer; %zu images %dx%d\n", n,
+		             size.width, size.height);
+	} else {
+		if (auto ok = (*renderer)->setInput(input); !ok)
+			return app::fail(ok.error());
+		std::fprintf(stderr, "view: %s; %zu images %dx%d, upload %.0f ms\n",
+		             (*renderer)->description().c_str(), n, size.width, size.height,
+		             (*renderer)->timings().uploadMs);
+	}
 
 	ViewState state;
 	state.maxPosition = double(n - 1);
@@ -192,7 +221,7 @@ int run(const ViewArgs &args)
 	glGenFramebuffers(1, &readFramebuffer);
 	glBindFramebuffer(GL_READ_FRAMEBUFFER, readFramebuffer);
 	glFramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D,
-	                       (*renderer)->outputTexture(), 0);
+	                       onCpu ? cpuTexture : (*renderer)->outputTexture(), 0);
 	glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
 
 	effects::RenderOptions render;
@@ -209,7 +238,18 @@ int run(const ViewArgs &args)
 			state.position = state.maxPosition * frame / std::max(args.sweep - 1, 1);
 		}
 		const std::vector<float> weights = weightsAt(state.position, n);
-		if (auto ok = (*renderer)->draw(weights, render); !ok) {
+		if (onCpu) {
+			auto frameOut = effects::interpolateImages(input, weights, render);
+			if (!frameOut) {
+				status = app::fail(frameOut.error());
+				break;
+			}
+			cpuFrame = *frameOut;
+			glBindTexture(GL_TEXTURE_2D, cpuTexture);
+			glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+			glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, size.width, size.height, GL_BGR,
+			                GL_UNSIGNED_BYTE, cpuFrame.data);
+		} else if (auto ok = (*renderer)->draw(weights, render); !ok) {
 			status = app::fail(ok.error());
 			break;
 		}
@@ -242,7 +282,7 @@ int run(const ViewArgs &args)
 		}
 	}
 	if (status == 0 && !args.screenshot.empty()) {
-		auto image = (*renderer)->readback();
+		auto image = onCpu ? core::Result<cv::Mat>(cpuFrame) : (*renderer)->readback();
 		if (!image)
 			status = app::fail(image.error());
 		else if (auto ok = core::writeImage(args.screenshot, *image); !ok)
@@ -251,6 +291,8 @@ int run(const ViewArgs &args)
 	if (status == 0 && args.sweep > 0)
 		std::fprintf(stderr, "view: %d frames drawn\n", frame);
 	glDeleteFramebuffers(1, &readFramebuffer);
+	if (cpuTexture)
+		glDeleteTextures(1, &cpuTexture);
 	renderer->reset(); // GL objects go while the window's context is current
 	glfwDestroyWindow(window);
 	return status;
@@ -282,6 +324,11 @@ int main(int argc, char **argv)
 	        ->check(CLI::Range(1, 100000));
 	cli.add_option("--screenshot", args.screenshot, "On exit, write the last frame here");
 	cli.add_flag("--no-feather", args.noFeather, "Disable feathering at discontinuities");
+	cli.add_option("--renderer", args.renderer,
+	               "auto (GL on a GPU, the CPU reference where GL is software: it is faster "
+	               "there), gl or cpu")
+	        ->check(CLI::IsMember({ "auto", "gl", "cpu" }))
+	        ->capture_default_str();
 	cli.add_option("--mesh-tolerance", args.meshTolerance,
 	               "Mesh simplification in pixels (0 = full per-pixel mesh)")
 	        ->check(CLI::Range(0.0, 1.0))

@@ -71,10 +71,23 @@ protected:
 TEST_F(View, SweepEndsOnTheLastImage)
 {
 	const std::string shot = (dir_ / "last.png").string();
-	const ShellRun run = view(a_ + " " + b_ + " --preset flow --sweep 6 --screenshot " + shot);
+	const ShellRun run =
+	        view(a_ + " " + b_ + " --preset flow --renderer gl --sweep 6 --screenshot " + shot);
 	ASSERT_EQ(run.exitCode, 0) << run.output;
 	EXPECT_NE(run.output.find("6 frames drawn"), std::string::npos) << run.output;
 	// The last frame of the sweep has all the weight on b, unmoved: b itself.
+	const cv::Mat last = cv::imread(shot);
+	ASSERT_FALSE(last.empty()) << run.output;
+	EXPECT_EQ(cv::norm(last, cv::imread(b_), cv::NORM_INF), 0.0);
+}
+
+TEST_F(View, CpuRendererSweepAlsoEndsOnTheLastImage)
+{
+	const std::string shot = (dir_ / "last_cpu.png").string();
+	const ShellRun run = view(a_ + " " + b_ +
+	                          " --preset flow --renderer cpu --sweep 4 --screenshot " + shot);
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	EXPECT_NE(run.output.find("CPU reference renderer"), std::string::npos) << run.output;
 	const cv::Mat last = cv::imread(shot);
 	ASSERT_FALSE(last.empty()) << run.output;
 	EXPECT_EQ(cv::norm(last, cv::imread(b_), cv::NORM_INF), 0.0);
