@@ -25,21 +25,22 @@
  * (weight > 0), in layer order:
  *
  *   1. mesh.vert + mesh.frag: the layer's triangle list (gl_mesh.cpp) over
- *      the padded vertex grid. Each fragment interpolates its attributes
- *      from the three vertices of the per-pixel triangle its source point
- *      lies in, writes the depth (faster in front) for a GL_GREATER test on a
- *      float depth buffer cleared to 0, and outputs the winning colour and
+ *      the padded vertex grid. The vertex shader computes each vertex's
+ *      motion, connectedness and depth |D| (faster in front: a GL_GREATER
+ *      test on a float depth buffer cleared to 0); the rasteriser
+ *      interpolates them linearly (noperspective), as the CPU does; the
+ *      fragment shader samples the image and writes the winning colour and
  *      connectedness, and its warped motion with a covered flag (two RGBA32F
  *      targets).
  *   2. accumulate.frag with additive float blending: sum w c I, sum w c, and
- *      the feathering mark (R8).
+ *      the feathering mark (R8 rectangle texture).
  *
- * Then resolve.frag normalises, falls back to the un-warped blend, feathers
- * and rounds into the RGBA8 output. Images are integer textures (GL_RGB8UI)
- * filtered by hand, so colours are the same floats as on the CPU. NaN never
- * reaches the GPU: pairInput() turns it into zero motion with zero
- * confidence first, which is what the CPU reference does with it, and
- * BlendInput::check() and renderLayers() reject it.
+ * Then resolve.frag normalises and falls back to the un-warped blend, and
+ * feather.frag low-passes the pixels near a mark and rounds into the RGBA8
+ * output (without feathering, resolve.frag rounds into it directly). Images are integer textures
+ * (GL_RGB8UI) filtered by hand, so colours are the same floats as on the CPU. NaN never reaches the
+ * GPU: pairInput() turns it into zero motion with zero confidence first, which is what the CPU
+ * reference does with it, and BlendInput::check() and renderLayers() reject it.
  */
 
 namespace timeslice::effects {
@@ -373,7 +374,7 @@ void GlRenderer::Impl::allocateTargets()
 	layerColour = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
 	layerWarped = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
 	blend = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
-	// Rectangle texture, filtered: resolve.frag ORs 3x3 marks in 4 samples.
+	// Rectangle texture, filtered: feather.frag ORs 3x3 marks in 4 samples.
 	marks = makeTexture(GL_R8, size, GL_RED, GL_UNSIGNED_BYTE, nullptr, GL_TEXTURE_RECTANGLE,
 	                    GL_LINEAR);
 	resolved = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);

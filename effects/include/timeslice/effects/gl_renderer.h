@@ -38,7 +38,9 @@ struct GlRendererOptions {
 /// on the host around GL calls followed by glFinish where stated.
 struct GlTimings {
 	double uploadMs = 0.0; ///< setInput(): textures and meshes, with glFinish.
-	double meshMs = 0.0; ///< The part of uploadMs spent building meshes on the CPU.
+	/// The part of uploadMs spent on the fields: divergence, upload and the
+	/// simplified meshes (redone when a draw changes the connectedness radius).
+	double meshMs = 0.0;
 	double readbackMs = 0.0; ///< readback(): glReadPixels and conversion.
 };
 
