@@ -566,12 +566,7 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 			for (std::size_t j = 0; j < count; ++j) {
 				if (j == i || !(weights[j] > 0.0f))
 					continue;
-				if (!fields[i][j].get())
-					return invalid(
-					        "GL renderer: field " + std::to_string(i) + "->" +
-					        std::to_string(j) +
-					        " is needed (both weights are positive) but empty");
-				termTextures[terms] = fields[i][j].get();
+				termTextures[terms] = fields[i][j].get(); // checked by draw()
 				scales[terms] = weights[j];
 				++terms;
 			}
@@ -674,6 +669,15 @@ core::Result<void> GlRenderer::draw(std::span<const float> weights, const Render
 		return invalid("render options: " + v.message);
 	if (auto ok = checkWeights(weights, impl_->count); !ok)
 		return ok;
+	// Every field a positive pair of weights needs must be there before any
+	// GL state changes.
+	for (std::size_t i = 0; i < impl_->count; ++i)
+		for (std::size_t j = 0; j < impl_->count; ++j)
+			if (!impl_->layerMode && i != j && weights[i] > 0.0f && weights[j] > 0.0f &&
+			    !impl_->fields[i][j].get())
+				return invalid("GL renderer: field " + std::to_string(i) + "->" +
+				               std::to_string(j) +
+				               " is needed (both weights are positive) but empty");
 	return impl_->drawTerms(weights, checked);
 }
 
