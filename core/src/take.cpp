@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "ffv1_codec.h"
 #include "io_internal.h"
 
 namespace timeslice::core {
@@ -148,6 +149,18 @@ json cameraToJson(const TakeCamera &c)
 		      { "last_host_ns", c.lastHostNs },
 		      { "lost", c.lost },
 		      { "gaps", gaps } };
+}
+
+/// The FFV1 frame store's codec parameters (manifest "codec").
+json codecToJson(const TakeManifest &m)
+{
+	return json { { "name", "ffv1" },
+		      { "version", m.ffv1.version },
+		      { "context_model", m.ffv1.contextModel },
+		      { "coder", m.ffv1.coder },
+		      { "slices", 1 },
+		      { "gop_size", 1 },
+		      { "pixel_formats", "mono8 and bayer_rggb8 as gray, bgr8 as bgr0" } };
 }
 
 TakeCamera cameraFromJson(const json &j)
@@ -337,18 +350,20 @@ std::string manifestToJson(const TakeManifest &m)
 	json cameras = json::array();
 	for (const auto &c : m.cameras)
 		cameras.push_back(cameraToJson(c));
-	const json j { { "format", "timeslice-take" },
-		       { "version", m.version },
-		       { "name", m.name },
-		       { "start_time_utc", m.startTimeUtc },
-		       { "start_host_ns", m.startHostNs },
-		       { "storage", m.storage },
-		       { "rig_file", m.rigFile },
-		       { "rig_snapshot", m.rigSnapshot },
-		       { "complete", m.complete },
-		       { "repaired", m.repaired },
-		       { "stop_reason", m.stopReason },
-		       { "cameras", cameras } };
+	json j { { "format", "timeslice-take" },
+		 { "version", m.version },
+		 { "name", m.name },
+		 { "start_time_utc", m.startTimeUtc },
+		 { "start_host_ns", m.startHostNs },
+		 { "storage", m.storage },
+		 { "rig_file", m.rigFile },
+		 { "rig_snapshot", m.rigSnapshot },
+		 { "complete", m.complete },
+		 { "repaired", m.repaired },
+		 { "stop_reason", m.stopReason },
+		 { "cameras", cameras } };
+	if (m.storage == "ffv1")
+		j["codec"] = codecToJson(m);
 	return j.dump(2) + "\n";
 }
 
@@ -379,10 +394,22 @@ Result<TakeManifest> manifestFromJson(const std::string &text, const std::string
 		m.stopReason = j.value("stop_reason", std::string {});
 		for (const auto &c : j.at("cameras"))
 			m.cameras.push_back(cameraFromJson(c));
-		if (m.storage != "raw")
+		if (m.storage == "ffv1") {
+			if (const auto &c = j.value("codec", json {}); c.is_object()) {
+				m.ffv1.version = c.value("version", m.ffv1.version);
+				m.ffv1.contextModel = c.value("context_model", m.ffv1.contextModel);
+				m.ffv1.coder = c.value("coder", m.ffv1.coder);
+			}
+			if (!internal::ffv1Available())
+				return makeError(
+				        ErrorCode::Unsupported,
+				        source + ": frame storage 'ffv1' needs FFmpeg's "
+				                 "libavcodec, which this build does not have");
+		} else if (m.storage != "raw") {
 			return makeError(ErrorCode::Unsupported,
 			                 source + ": frame storage '" + m.storage +
-			                         "' is not readable by this build (raw only)");
+			                         "' is not readable by this build (raw, ffv1)");
+		}
 		return m;
 	} catch (const std::exception &e) {
 		return makeError(ErrorCode::InvalidData, source + ": corrupt take manifest (" +
@@ -395,9 +422,14 @@ fs::path journalPath(const fs::path &dir, std::string_view id)
 	return dir / std::string(id) / "journal.tsj";
 }
 
-fs::path framesPath(const fs::path &dir, std::string_view id)
+fs::path framesPath(const fs::path &dir, std::string_view id, std::string_view storage)
 {
-	return dir / std::string(id) / "frames.raw";
+	return dir / std::string(id) / (storage == "ffv1" ? "frames.ffv1" : "frames.raw");
+}
+
+bool ffv1StorageAvailable()
+{
+	return internal::ffv1Available();
 }
 
 void statsFromJournal(const std::vector<JournalRecord> &records, TakeCamera &c)
@@ -465,15 +497,23 @@ Result<void> TakeCameraWriter::appendRecord(const JournalRecord &record)
 	return {};
 }
 
-Result<void> TakeCameraWriter::writeFrame(std::uint64_t sequence, std::int64_t deviceNs,
-                                          std::int64_t hostNs, const std::uint8_t *data,
-                                          std::size_t size)
+Result<JournalRecord> TakeCameraWriter::writeFrame(std::uint64_t sequence, std::int64_t deviceNs,
+                                                   std::int64_t hostNs, const std::uint8_t *data,
+                                                   std::size_t size)
 {
 	if (size != frameSize_)
 		return makeError(ErrorCode::InvalidArgument,
 		                 journalPath_ + ": frame of " + std::to_string(size) +
 		                         " bytes, the camera's frames have " +
 		                         std::to_string(frameSize_));
+	if (encoder_) {
+		if (auto ok = encoder_->encode(data, packet_); !ok)
+			return makeError(ok.error().code, framesPath_ + ": frame " +
+			                                          std::to_string(sequence) + ": " +
+			                                          ok.error().message);
+		data = packet_.data();
+		size = packet_.size();
+	}
 	int err = 0;
 	if (!writeAll(framesFd_, data, size, err)) {
 		// Put the file back to its last whole frame so later frames stay at
@@ -490,7 +530,9 @@ Result<void> TakeCameraWriter::writeFrame(std::uint64_t sequence, std::int64_t d
 		          offset_,
 		          static_cast<std::uint32_t>(size) };
 	offset_ += size;
-	return appendRecord(r);
+	if (auto ok = appendRecord(r); !ok)
+		return std::unexpected(ok.error());
+	return r;
 }
 
 Result<void> TakeCameraWriter::recordDropped(std::uint64_t sequence, std::int64_t deviceNs,
@@ -512,6 +554,23 @@ Result<std::unique_ptr<TakeWriter>> TakeWriter::create(const fs::path &dir,
 	if (fs::exists(dir, ec))
 		return makeError(ErrorCode::InvalidArgument,
 		                 dir.string() + ": exists already; a take is never overwritten");
+	if (manifest.storage != "raw" && manifest.storage != "ffv1")
+		return makeError(ErrorCode::InvalidArgument,
+		                 "frame storage '" + manifest.storage + "' is unknown (raw, ffv1)");
+	// Open the encoders before creating anything: a build without FFmpeg,
+	// or options out of range, leave no folder behind.
+	std::vector<std::unique_ptr<internal::Ffv1Encoder>> encoders(manifest.cameras.size());
+	if (manifest.storage == "ffv1")
+		for (std::size_t i = 0; i < manifest.cameras.size(); ++i) {
+			const auto &cam = manifest.cameras[i];
+			auto encoder = internal::Ffv1Encoder::create(cam.format, cam.width,
+			                                             cam.height, manifest.ffv1);
+			if (!encoder)
+				return makeError(encoder.error().code,
+				                 "camera '" + cam.id +
+				                         "': " + encoder.error().message);
+			encoders[i] = std::move(*encoder);
+		}
 	for (std::size_t i = 0; i < manifest.cameras.size(); ++i) {
 		const auto &id = manifest.cameras[i].id;
 		if (!validId(id))
@@ -534,12 +593,13 @@ Result<std::unique_ptr<TakeWriter>> TakeWriter::create(const fs::path &dir,
 	}
 	auto writer = std::unique_ptr<TakeWriter>(new TakeWriter());
 	writer->dir_ = dir;
-	for (const auto &cam : manifest.cameras) {
+	for (std::size_t i = 0; i < manifest.cameras.size(); ++i) {
+		const auto &cam = manifest.cameras[i];
 		const fs::path camDir = dir / cam.id;
 		if (::mkdir(camDir.c_str(), 0755) != 0)
 			return makeError(ErrorCode::IoError, camDir.string() + ": cannot create (" +
 			                                             errnoText(errno) + ")");
-		const fs::path frames = framesPath(dir, cam.id);
+		const fs::path frames = framesPath(dir, cam.id, manifest.storage);
 		const fs::path journal = journalPath(dir, cam.id);
 		const int framesFd =
 		        ::open(frames.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
@@ -560,6 +620,7 @@ Result<std::unique_ptr<TakeWriter>> TakeWriter::create(const fs::path &dir,
 		        new TakeCameraWriter(framesFd, journalFd, size));
 		camWriter->journalPath_ = journal.string();
 		camWriter->framesPath_ = frames.string();
+		camWriter->encoder_ = std::move(encoders[i]);
 		std::array<std::uint8_t, kJournalHeaderSize> header {};
 		std::memcpy(header.data(), kJournalMagic.data(), kJournalMagic.size());
 		put<std::uint32_t>(header.data() + 8, static_cast<std::uint32_t>(kRecordSize));
@@ -607,7 +668,8 @@ Result<TakeReader> TakeReader::open(const fs::path &dir, OpenOptions options)
 	std::vector<std::string> notes;
 	for (auto &cam : reader.manifest_.cameras) {
 		const fs::path jPath = journalPath(dir, cam.id);
-		const fs::path fPath = framesPath(dir, cam.id);
+		const fs::path fPath = framesPath(dir, cam.id, reader.manifest_.storage);
+		const bool packets = reader.manifest_.storage == "ffv1";
 		const std::size_t size = frameBytes(cam.format, cam.width, cam.height);
 		std::uintmax_t validBytes = 0, fileBytes = 0;
 		auto records = readJournal(jPath, size, validBytes, fileBytes);
@@ -620,11 +682,14 @@ Result<TakeReader> TakeReader::open(const fs::path &dir, OpenOptions options)
 			                                                 ec.message() + ")");
 		// Keep the records whose frame is wholly on disk; a torn frame is
 		// one whose journal record was never written, or whose bytes were cut.
+		// FFV1 packets vary in size but follow each other without a hole.
 		std::vector<JournalRecord> kept;
 		std::uint64_t frameEnd = 0;
 		for (const auto &r : *records) {
 			if (r.kind == JournalKind::Frame) {
-				if (r.size != size || r.offset + r.size > framesBytes)
+				const bool sizeOk = packets ? r.size > 0 && r.offset == frameEnd
+				                            : r.size == size;
+				if (!sizeOk || r.offset + r.size > framesBytes)
 					break;
 				frameEnd = r.offset + r.size;
 			}
@@ -704,7 +769,8 @@ std::vector<JournalRecord> TakeReader::frames(std::size_t camera) const
 Result<std::vector<std::uint8_t>> TakeReader::readFrame(std::size_t camera,
                                                         const JournalRecord &record) const
 {
-	const fs::path path = framesPath(dir_, manifest_.cameras[camera].id);
+	const auto &cam = manifest_.cameras[camera];
+	const fs::path path = framesPath(dir_, cam.id, manifest_.storage);
 	std::ifstream in(path, std::ios::binary);
 	if (!in)
 		return makeError(ErrorCode::IoError, path.string() + ": cannot open");
@@ -716,7 +782,17 @@ Result<std::vector<std::uint8_t>> TakeReader::readFrame(std::size_t camera,
 		                                             std::to_string(record.sequence) +
 		                                             " at byte " +
 		                                             std::to_string(record.offset));
-	return data;
+	if (manifest_.storage != "ffv1")
+		return data;
+	std::vector<std::uint8_t> frame(frameBytes(cam.format, cam.width, cam.height));
+	if (auto ok = internal::ffv1Decode(cam.format, cam.width, cam.height, data.data(),
+	                                   data.size(), frame.data());
+	    !ok)
+		return makeError(ok.error().code,
+		                 path.string() + ": frame " + std::to_string(record.sequence) +
+		                         " at byte " + std::to_string(record.offset) + ": " +
+		                         ok.error().message);
+	return frame;
 }
 
 Result<cv::Mat> TakeReader::readFrameMat(std::size_t camera, const JournalRecord &record) const

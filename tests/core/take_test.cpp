@@ -253,3 +253,201 @@ TEST_F(Take, UnreadableTakesNameTheFile)
 	ASSERT_FALSE(noManifest);
 	EXPECT_NE(noManifest.error().message.find("manifest.json"), std::string::npos);
 }
+
+namespace {
+
+/// Three cameras, one per pixel format, at an odd size (rows that are not
+/// a multiple of any alignment), stored as FFV1.
+TakeManifest ffv1Cameras(const Ffv1Options &options)
+{
+	TakeManifest m = twoCameras();
+	m.storage = "ffv1";
+	m.ffv1 = options;
+	TakeCamera mono = m.cameras[0];
+	mono.id = "m";
+	mono.format = PixelFormat::Mono8;
+	m.cameras.push_back(mono);
+	for (auto &c : m.cameras) {
+		c.width = 37;
+		c.height = 21;
+	}
+	return m;
+}
+
+/// A frame with texture, flat areas and noise, as a camera sees a scene.
+std::vector<std::uint8_t> scene(std::size_t size, std::uint64_t seq, int cam)
+{
+	std::vector<std::uint8_t> v(size);
+	std::uint32_t noise = static_cast<std::uint32_t>(seq * 2654435761u + cam * 97u + 1u);
+	for (std::size_t i = 0; i < size; ++i) {
+		noise = noise * 1664525u + 1013904223u;
+		const auto base = static_cast<std::uint8_t>((i / 5 + seq * 3) % 200);
+		v[i] = static_cast<std::uint8_t>(base + ((noise >> 24) & 7u));
+	}
+	if (size > 2) {
+		v[0] = 0;
+		v[1] = 255;
+	}
+	return v;
+}
+
+/// Writes \p n frames per camera of \p m (sequences 1..n); finishes the
+/// take (complete manifest) when \p finish. Returns each packet's size.
+std::vector<std::vector<std::uint32_t>> writeScene(const fs::path &take, TakeManifest m, int n,
+                                                   bool finish)
+{
+	std::vector<std::vector<std::uint32_t>> sizes(m.cameras.size());
+	auto writer = TakeWriter::create(take, m);
+	EXPECT_TRUE(writer) << writer.error().message;
+	if (!writer)
+		return sizes;
+	for (std::size_t c = 0; c < m.cameras.size(); ++c) {
+		const auto &cam = m.cameras[c];
+		const std::size_t size = frameBytes(cam.format, cam.width, cam.height);
+		for (int i = 1; i <= n; ++i) {
+			const auto seq = static_cast<std::uint64_t>(i);
+			const auto data = scene(size, seq, static_cast<int>(c));
+			auto r = (*writer)->camera(c).writeFrame(seq, 1000 * i, 2000 * i,
+			                                         data.data(), size);
+			EXPECT_TRUE(r) << r.error().message;
+			if (r)
+				sizes[c].push_back(r->size);
+		}
+	}
+	if (finish) {
+		m.complete = true;
+		m.stopReason = "duration";
+		auto reader = TakeReader::open(take, { .repair = false });
+		EXPECT_TRUE(reader);
+		if (reader)
+			m.cameras = reader->manifest().cameras;
+		EXPECT_TRUE((*writer)->writeManifest(m));
+	}
+	return sizes;
+}
+
+void expectScene(const TakeReader &reader, int n)
+{
+	for (std::size_t c = 0; c < reader.manifest().cameras.size(); ++c) {
+		const auto &cam = reader.manifest().cameras[c];
+		const auto frames = reader.frames(c);
+		ASSERT_EQ(frames.size(), static_cast<std::size_t>(n)) << cam.id;
+		for (const auto &r : frames) {
+			auto data = reader.readFrame(c, r);
+			ASSERT_TRUE(data) << data.error().message;
+			ASSERT_EQ(*data, scene(frameBytes(cam.format, cam.width, cam.height),
+			                       r.sequence, static_cast<int>(c)))
+			        << cam.id << " (" << pixelFormatName(cam.format) << ") frame "
+			        << r.sequence;
+		}
+	}
+}
+
+} // namespace
+
+TEST_F(Take, Ffv1RoundTripIsBitExactForEveryPixelFormat)
+{
+	if (!ffv1StorageAvailable()) {
+		// A build without FFmpeg refuses the storage by name, leaving nothing.
+		auto writer = TakeWriter::create(take_, ffv1Cameras({}));
+		ASSERT_FALSE(writer);
+		EXPECT_EQ(writer.error().code, ErrorCode::Unsupported);
+		EXPECT_NE(writer.error().message.find("ffv1"), std::string::npos);
+		EXPECT_FALSE(fs::exists(take_));
+		return;
+	}
+	// The default (Golomb-Rice, small contexts) and the other coder and
+	// context model: both decode to the input, and the manifest says which.
+	const Ffv1Options variants[] = { {}, { 1, 1, "range_def" } };
+	for (const auto &options : variants) {
+		const fs::path take = take_ / options.coder;
+		const auto sizes = writeScene(take, ffv1Cameras(options), 4, true);
+		auto reader = TakeReader::open(take);
+		ASSERT_TRUE(reader) << reader.error().message;
+		EXPECT_TRUE(reader->repairNote().empty()) << reader->repairNote();
+		EXPECT_EQ(reader->manifest().storage, "ffv1");
+		EXPECT_EQ(reader->manifest().ffv1.coder, options.coder);
+		EXPECT_EQ(reader->manifest().ffv1.contextModel, options.contextModel);
+		EXPECT_EQ(reader->manifest().ffv1.version, 1);
+		expectScene(*reader, 4);
+		for (std::size_t c = 0; c < 3; ++c) {
+			const auto &cam = reader->manifest().cameras[c];
+			EXPECT_FALSE(fs::exists(framesPath(take, cam.id)));
+			std::uintmax_t total = 0;
+			for (auto s : sizes[c])
+				total += s;
+			EXPECT_EQ(fs::file_size(framesPath(take, cam.id, "ffv1")), total);
+			// Packets, not frames: the records say where each one is.
+			const auto frames = reader->frames(c);
+			EXPECT_EQ(frames[1].offset, frames[0].size);
+			EXPECT_NE(frames[0].size, frameBytes(cam.format, cam.width, cam.height));
+		}
+	}
+}
+
+TEST_F(Take, Ffv1KilledWriterIsRepairedAndKeepsEveryAcknowledgedFrame)
+{
+	if (!ffv1StorageAvailable())
+		GTEST_SKIP() << "built without FFmpeg: no FFV1 storage";
+	const auto sizes = writeScene(take_, ffv1Cameras({}), 4, false);
+	// Killed while writing a fifth packet (half of it on disk, no record)
+	// and its record's first bytes.
+	const fs::path frames = framesPath(take_, "b", "ffv1");
+	const auto before = fs::file_size(frames);
+	{
+		std::ifstream in(frames, std::ios::binary);
+		std::vector<char> first(sizes[1][0] / 2);
+		in.read(first.data(), static_cast<std::streamsize>(first.size()));
+		std::ofstream f(frames, std::ios::binary | std::ios::app);
+		f.write(first.data(), static_cast<std::streamsize>(first.size()));
+		std::ofstream j(journalPath(take_, "b"), std::ios::binary | std::ios::app);
+		j.write("\x01\x00\x00\x00torn", 8);
+	}
+	auto reader = TakeReader::open(take_);
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_TRUE(reader->manifest().repaired);
+	EXPECT_NE(reader->repairNote().find("b:"), std::string::npos) << reader->repairNote();
+	EXPECT_EQ(fs::file_size(frames), before);
+	expectScene(*reader, 4);
+	auto again = TakeReader::open(take_);
+	ASSERT_TRUE(again);
+	EXPECT_TRUE(again->repairNote().empty()) << again->repairNote();
+	expectScene(*again, 4);
+}
+
+TEST_F(Take, Ffv1CutLastPacketIsDroppedWithItsRecord)
+{
+	if (!ffv1StorageAvailable())
+		GTEST_SKIP() << "built without FFmpeg: no FFV1 storage";
+	writeScene(take_, ffv1Cameras({}), 3, true);
+	const fs::path frames = framesPath(take_, "m", "ffv1");
+	fs::resize_file(frames, fs::file_size(frames) - 10);
+	auto reader = TakeReader::open(take_);
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_EQ(reader->manifest().cameras[2].frames, 2u);
+	EXPECT_EQ(reader->manifest().cameras[0].frames, 3u);
+	for (const auto &r : reader->frames(2)) {
+		auto data = reader->readFrame(2, r);
+		ASSERT_TRUE(data) << data.error().message;
+		EXPECT_EQ(*data, scene(37 * 21, r.sequence, 2));
+	}
+}
+
+TEST_F(Take, Ffv1OptionsOutOfRangeCreateNothing)
+{
+	for (const Ffv1Options &options :
+	     { Ffv1Options { 3, 0, "rice" }, Ffv1Options { 1, 2, "rice" },
+	       Ffv1Options { 1, 0, "huffman" } }) {
+		auto writer = TakeWriter::create(take_, ffv1Cameras(options));
+		ASSERT_FALSE(writer);
+		EXPECT_EQ(writer.error().code, ffv1StorageAvailable() ? ErrorCode::InvalidArgument
+		                                                      : ErrorCode::Unsupported);
+		EXPECT_FALSE(fs::exists(take_));
+	}
+	TakeManifest m = twoCameras();
+	m.storage = "mkv";
+	auto writer = TakeWriter::create(take_, m);
+	ASSERT_FALSE(writer);
+	EXPECT_NE(writer.error().message.find("raw, ffv1"), std::string::npos);
+	EXPECT_FALSE(fs::exists(take_));
+}

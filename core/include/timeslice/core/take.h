@@ -8,9 +8,25 @@
 //   <take>/manifest.json          versioned JSON: rig snapshot, start time,
 //                                 per-camera statistics (written atomically)
 //   <take>/<camera id>/frames.raw append-only, fixed-size raw frames
+//                                 (storage "raw"), or
+//   <take>/<camera id>/frames.ffv1 append-only FFV1 packets, one per frame
+//                                 (storage "ffv1", lossless)
 //   <take>/<camera id>/journal.tsj one 48-byte record per frame (sequence,
 //                                 device and host timestamps, byte offset and
 //                                 size), written right after the frame bytes
+//
+// FFV1 storage encodes each frame through libavcodec as an intra-only packet
+// (gop_size 1, FFV1 version 1, one slice, one thread: every packet is a key
+// frame that decodes alone, and the bytes do not depend on the machine), and
+// appends the packet exactly where raw storage appends the frame: the
+// journal record's offset and size point at the packet. Mono8 and Bayer are
+// coded as GRAY8 (the Bayer mosaic as grey, so the stored samples are the
+// sensor's), Bgr8 as BGR0 in FFV1's RGB mode; decoding gives back the input
+// bit-exact. It is deliberately not a Matroska file: Matroska writes its
+// index (cues) and final sizes when the file is closed, so a killed
+// recorder would leave a file whose frames need recovery, while bare
+// packets with the journal keep every acknowledged frame readable, and a
+// torn last packet is dropped with its record like a torn raw frame.
 //
 // A frame counts as acknowledged once its journal record is written: the
 // record is written with one write(2) after the frame's bytes, so a process
@@ -32,6 +48,10 @@
 #include "timeslice/core/result.h"
 
 namespace timeslice::core {
+
+namespace internal {
+class Ffv1Encoder;
+} // namespace internal
 
 /// \brief Pixel layout of a raw camera frame (8 bits per sample).
 enum class PixelFormat {
@@ -61,10 +81,27 @@ cv::Mat frameToBgr(PixelFormat format, const cv::Mat &raw);
 
 /// \brief Kind of a journal record.
 enum class JournalKind : std::uint32_t {
-	Frame = 1, ///< A frame written to frames.raw at offset/size.
+	Frame = 1, ///< A frame (or its FFV1 packet) written to the frame store at offset/size.
 	Dropped = 2, ///< A frame the device delivered but the writer could not take in time.
 	Lost = 3, ///< The camera stopped delivering (device error); nothing follows.
 };
+
+/// \brief Parameters of the FFV1 frame store (storage "ffv1"), recorded in
+/// the manifest's "codec" object. Slices (1) and gop size (1) are fixed.
+struct Ffv1Options {
+	/// FFV1 bitstream version: 0 or 1. Versions 2 and 3 keep their
+	/// configuration in the stream's extradata instead of each key frame,
+	/// which bare packets would have to carry beside them.
+	int version = 1;
+	int contextModel = 0; ///< 0 (small) or 1 (large context model).
+	/// Entropy coder: "rice" (Golomb-Rice, the fastest) or "range_def"
+	/// (range coder, default table; smaller, slower).
+	std::string coder = "rice";
+};
+
+/// \brief Whether this build can write and read storage "ffv1" (it was
+/// built with FFmpeg's libavcodec).
+bool ffv1StorageAvailable();
 
 /// \brief One journal record. Timestamps in nanoseconds: deviceNs on the
 /// camera's clock, hostNs on the host's CLOCK_MONOTONIC.
@@ -73,8 +110,9 @@ struct JournalRecord {
 	std::uint64_t sequence = 0; ///< Device frame counter, extended to 64 bits.
 	std::int64_t deviceNs = 0;
 	std::int64_t hostNs = 0;
-	std::uint64_t offset = 0; ///< Byte offset in frames.raw (Frame only).
-	std::uint32_t size = 0; ///< Bytes in frames.raw (Frame only).
+	std::uint64_t offset = 0; ///< Byte offset in the frame store (Frame only).
+	std::uint32_t size =
+	        0; ///< Bytes in the frame store (Frame only): the frame, or its packet.
 };
 
 /// \brief A gap in a camera's frames: frames the take does not hold.
@@ -97,7 +135,7 @@ struct TakeCamera {
 	double position = 0; ///< Place along the rig (index or angle, as the rig says).
 
 	// Statistics (rebuilt from the journal when a manifest is repaired).
-	std::uint64_t frames = 0; ///< Frames held in frames.raw.
+	std::uint64_t frames = 0; ///< Frames held in the frame store.
 	std::uint64_t dropped = 0; ///< Frames delivered but not written (queue full).
 	std::uint64_t sequenceGaps = 0; ///< Frames the device skipped (sequence numbers).
 	std::uint64_t firstSequence = 0;
@@ -117,7 +155,9 @@ struct TakeManifest {
 	std::string name;
 	std::string startTimeUtc; ///< ISO 8601, e.g. "2026-12-12T16:00:00Z".
 	std::int64_t startHostNs = 0; ///< CLOCK_MONOTONIC at the start.
-	std::string storage = "raw"; ///< Frame store; "raw" (see TakeWriter).
+	/// Frame store: "raw" (frames.raw) or "ffv1" (frames.ffv1, see the top of this file).
+	std::string storage = "raw";
+	Ffv1Options ffv1; ///< Codec parameters when storage is "ffv1" (JSON "codec").
 	std::string rigFile; ///< The rig file the take was recorded from.
 	std::string rigSnapshot; ///< The rig file's text at recording time.
 	bool complete = false; ///< Set when the recorder closed the take cleanly.
@@ -142,13 +182,17 @@ public:
 	TakeCameraWriter &operator=(const TakeCameraWriter &) = delete;
 	~TakeCameraWriter();
 
-	/// \brief Appends one frame: its bytes to frames.raw, then its journal
-	/// record. When this returns success the frame is acknowledged.
+	/// \brief Appends one frame: its bytes (raw) or its FFV1 packet (ffv1)
+	/// to the frame store, then its journal record. When this returns
+	/// success the frame is acknowledged.
 	/// \param[in] size Must equal frameBytes() of the camera.
+	/// \return The journal record written (offset and size of the stored bytes).
 	/// \retval ErrorCode::IoError A write failed (the message says why, e.g.
 	///         "No space left on device"); the frame is not acknowledged.
-	Result<void> writeFrame(std::uint64_t sequence, std::int64_t deviceNs, std::int64_t hostNs,
-	                        const std::uint8_t *data, std::size_t size);
+	/// \retval ErrorCode::InvalidData The FFV1 encoder refused the frame.
+	Result<JournalRecord> writeFrame(std::uint64_t sequence, std::int64_t deviceNs,
+	                                 std::int64_t hostNs, const std::uint8_t *data,
+	                                 std::size_t size);
 
 	/// \brief Journals a frame that was delivered but not written.
 	Result<void> recordDropped(std::uint64_t sequence, std::int64_t deviceNs,
@@ -158,13 +202,16 @@ public:
 	/// message goes into the manifest's gap, not the journal).
 	Result<void> recordLost(std::int64_t hostNs);
 
-	/// \brief Bytes written to frames.raw so far.
+	/// \brief Bytes written to the frame store so far.
 	std::uint64_t bytesWritten() const { return offset_; }
 
 private:
 	friend class TakeWriter;
 	TakeCameraWriter(int framesFd, int journalFd, std::size_t frameSize);
 	Result<void> appendRecord(const JournalRecord &record);
+
+	std::unique_ptr<internal::Ffv1Encoder> encoder_; ///< Set for storage "ffv1".
+	std::vector<std::uint8_t> packet_; ///< The last FFV1 packet (reused buffer).
 
 	int framesFd_ = -1;
 	int journalFd_ = -1;
@@ -182,7 +229,9 @@ public:
 	/// \brief Creates \p dir with one sub-folder per camera and an initial
 	/// manifest (complete = false).
 	/// \retval ErrorCode::InvalidArgument \p dir exists already, or two
-	///         cameras share an id, or a camera id is not a plain name.
+	///         cameras share an id, or a camera id is not a plain name, or
+	///         the storage is unknown or its FFV1 options are out of range.
+	/// \retval ErrorCode::Unsupported Storage "ffv1" in a build without FFmpeg.
 	/// \retval ErrorCode::IoError A folder or file cannot be created.
 	static Result<std::unique_ptr<TakeWriter>> create(const std::filesystem::path &dir,
 	                                                  const TakeManifest &manifest);
@@ -244,8 +293,10 @@ public:
 	}
 	/// \brief Frame records of camera \p camera (kind Frame only, in order).
 	std::vector<JournalRecord> frames(std::size_t camera) const;
-	/// \brief Reads the raw bytes of \p record of camera \p camera.
-	/// \retval ErrorCode::IoError frames.raw cannot be read; the message names it.
+	/// \brief Reads the raw bytes of \p record of camera \p camera (an FFV1
+	/// packet is decoded: the result is the frame as it was written).
+	/// \retval ErrorCode::IoError The frame store cannot be read; the message names it.
+	/// \retval ErrorCode::InvalidData An FFV1 packet does not decode.
 	Result<std::vector<std::uint8_t>> readFrame(std::size_t camera,
 	                                            const JournalRecord &record) const;
 	/// \brief readFrame() as an owning cv::Mat (see frameMat()).
@@ -260,7 +311,9 @@ private:
 
 /// \brief The journal file of camera \p id in take \p dir.
 std::filesystem::path journalPath(const std::filesystem::path &dir, std::string_view id);
-/// \brief The frame store file of camera \p id in take \p dir.
-std::filesystem::path framesPath(const std::filesystem::path &dir, std::string_view id);
+/// \brief The frame store file of camera \p id in take \p dir:
+/// frames.raw, or frames.ffv1 for \p storage "ffv1".
+std::filesystem::path framesPath(const std::filesystem::path &dir, std::string_view id,
+                                 std::string_view storage = "raw");
 
 } // namespace timeslice::core
