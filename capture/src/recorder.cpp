@@ -195,15 +195,15 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 				--cam.queuedFrames;
 			cam.depth.store(cam.queuedFrames);
 		}
-		const JournalRecord record =
-		        item.frame
-		                ? JournalRecord { JournalKind::Frame,
-			                          item.frame->sequence,
-			                          item.frame->deviceNs,
-			                          item.frame->hostNs,
-			                          cam.writer->bytesWritten(),
-			                          static_cast<std::uint32_t>(item.frame->data.size()) }
-		                : item.dropped;
+		// A frame's offset and size are the writer's to say (an FFV1 packet's
+		// size is known once it is encoded).
+		JournalRecord record = item.frame ? JournalRecord { JournalKind::Frame,
+			                                            item.frame->sequence,
+			                                            item.frame->deviceNs,
+			                                            item.frame->hostNs,
+			                                            0,
+			                                            0 }
+		                                  : item.dropped;
 		if (haveLast && record.sequence > last + 1)
 			cam.gaps.fetch_add(record.sequence - last - 1);
 		haveLast = true;
@@ -219,13 +219,18 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 			continue;
 		}
 		Result<void> ok;
-		if (item.frame)
-			ok = cam.writer->writeFrame(record.sequence, record.deviceNs, record.hostNs,
-			                            item.frame->data.data(),
-			                            item.frame->data.size());
-		else
+		if (item.frame) {
+			auto written = cam.writer->writeFrame(
+			        record.sequence, record.deviceNs, record.hostNs,
+			        item.frame->data.data(), item.frame->data.size());
+			if (written)
+				record = *written;
+			else
+				ok = std::unexpected(written.error());
+		} else {
 			ok = cam.writer->recordDropped(record.sequence, record.deviceNs,
 			                               record.hostNs);
+		}
 		if (!ok) {
 			failed = true;
 			stop.request("write failed: " + ok.error().message);

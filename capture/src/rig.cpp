@@ -10,6 +10,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "timeslice/core/take.h"
+
 namespace timeslice::capture {
 
 namespace {
@@ -182,9 +184,13 @@ core::Validation Rig::validate() const
 		                   " is not supported");
 	if (cameras.empty())
 		problems.push_back(fileOnly.prefix() + "the rig has no cameras");
-	if (recording.codec != "raw")
+	if (recording.codec != "raw" && recording.codec != "ffv1")
 		problems.push_back(recording.where.prefix() + "codec '" + recording.codec +
-		                   "' is not available in this build (raw)");
+		                   "' is unknown (raw, ffv1)");
+	else if (recording.codec == "ffv1" && !core::ffv1StorageAvailable())
+		problems.push_back(recording.where.prefix() +
+		                   "codec 'ffv1' needs FFmpeg's libavcodec, which this build does "
+		                   "not have (raw, or build with FFmpeg)");
 	if (recording.layout != "per-camera")
 		problems.push_back(recording.where.prefix() + "layout '" + recording.layout +
 		                   "' is unknown (per-camera)");

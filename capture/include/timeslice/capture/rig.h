@@ -17,7 +17,9 @@ namespace timeslice::capture {
 
 /// \brief How takes of a rig are recorded (the rig file's "recording:").
 struct RecordingSettings {
-	std::string codec = "raw"; ///< Frame store; "raw" (fixed-size frames, append-only).
+	/// Frame store: "raw" (fixed-size frames, append-only) or "ffv1" (one
+	/// lossless intra-only FFV1 packet per frame, through libavcodec).
+	std::string codec = "raw";
 	std::string layout = "per-camera"; ///< Take folder layout: one folder per camera.
 	int queueDepth = 16; ///< Frames buffered per camera before frames are dropped.
 	std::uint64_t minFreeMb = 512; ///< Recording stops cleanly below this much free disk.
