@@ -160,7 +160,9 @@ json codecToJson(const TakeManifest &m)
 		      { "coder", m.ffv1.coder },
 		      { "slices", 1 },
 		      { "gop_size", 1 },
-		      { "pixel_formats", "mono8 and bayer_rggb8 as gray, bgr8 as bgr0" } };
+		      { "pixel_formats", "mono8 as gray, bayer_rggb8 as gray in colour planes, "
+		                         "bgr8 as bgr0" },
+		      { "bayer_layout", "planes" } };
 }
 
 TakeCamera cameraFromJson(const json &j)
@@ -399,6 +401,13 @@ Result<TakeManifest> manifestFromJson(const std::string &text, const std::string
 				m.ffv1.version = c.value("version", m.ffv1.version);
 				m.ffv1.contextModel = c.value("context_model", m.ffv1.contextModel);
 				m.ffv1.coder = c.value("coder", m.ffv1.coder);
+				if (const auto layout =
+				            c.value("bayer_layout", std::string { "planes" });
+				    layout != "planes")
+					return makeError(
+					        ErrorCode::Unsupported,
+					        source + ": FFV1 Bayer layout '" + layout +
+					                "' is not readable by this build (planes)");
 			}
 			if (!internal::ffv1Available())
 				return makeError(

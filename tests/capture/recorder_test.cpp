@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -297,4 +298,82 @@ TEST_F(Recorder, AWriteErrorStopsTheTakeCleanly)
 	}
 	// What was acknowledged before the error reads back bit-exact.
 	expectGroundTruth(*reader, r);
+}
+
+namespace {
+
+/// Bytes of every file in \p dir (recursively).
+std::uintmax_t folderBytes(const fs::path &dir)
+{
+	std::uintmax_t total = 0;
+	for (const auto &e : fs::recursive_directory_iterator(dir))
+		if (e.is_regular_file())
+			total += e.file_size();
+	return total;
+}
+
+} // namespace
+
+TEST_F(Recorder, Ffv1TakesReadBackBitExactAndAreSmallerThanRaw)
+{
+	for (const std::string format : { "bayer_rggb8", "bgr8", "mono8" }) {
+		std::string text = timeslice::test::smallVirtualRig(2, format);
+		text.replace(text.find("size: [64, 48]"), 14, "size: [320, 240]");
+		const Rig raw = rig(text);
+		text.replace(text.find("recording: {"), 12, "recording: { codec: ffv1,");
+		const Rig ffv1 = rig(text);
+		ASSERT_EQ(ffv1.recording.codec, "ffv1");
+		const fs::path rawTake = dir_ / ("raw-" + format);
+		const fs::path ffv1Take = dir_ / ("ffv1-" + format);
+		RecorderOptions options;
+		options.maxFramesPerCamera = 12;
+		if (!timeslice::core::ffv1StorageAvailable()) {
+			// Without FFmpeg the rig itself is refused, naming the codec.
+			auto refused = record(ffv1, ffv1Take, options);
+			ASSERT_FALSE(refused);
+			EXPECT_NE(refused.error().message.find("ffv1"), std::string::npos);
+			EXPECT_FALSE(fs::exists(ffv1Take));
+			return;
+		}
+		auto rawSummary = record(raw, rawTake, options);
+		ASSERT_TRUE(rawSummary) << rawSummary.error().message;
+		auto summary = record(ffv1, ffv1Take, options);
+		ASSERT_TRUE(summary) << summary.error().message;
+		auto reader = TakeReader::open(ffv1Take);
+		ASSERT_TRUE(reader) << reader.error().message;
+		EXPECT_TRUE(reader->repairNote().empty()) << reader->repairNote();
+		EXPECT_EQ(reader->manifest().storage, "ffv1");
+		for (const auto &cam : reader->manifest().cameras) {
+			EXPECT_EQ(cam.frames, 12u) << cam.id;
+			EXPECT_EQ(cam.dropped, 0u) << cam.id;
+			EXPECT_TRUE(fs::exists(ffv1Take / cam.id / "frames.ffv1"));
+		}
+		expectGroundTruth(*reader, ffv1);
+		const auto rawBytes = folderBytes(rawTake);
+		const auto ffv1Bytes = folderBytes(ffv1Take);
+		EXPECT_LT(ffv1Bytes, rawBytes) << format;
+		const double ratio = static_cast<double>(rawBytes) / static_cast<double>(ffv1Bytes);
+		// Bayer is coded as colour planes: interleaved, the mosaic would
+		// hardly compress (about 1.04 on this scene).
+		if (format == "bayer_rggb8") {
+			EXPECT_GT(ratio, 1.5);
+		}
+		RecordProperty("compression_" + format, std::to_string(ratio));
+		std::printf("%s 320x240, textured virtual scene: raw %ju bytes, ffv1 %ju bytes, "
+		            "ratio %.2f\n",
+		            format.c_str(), rawBytes, ffv1Bytes, ratio);
+	}
+}
+
+TEST_F(Recorder, AnUnknownCodecIsRefusedListingTheKnownOnes)
+{
+	std::string text = timeslice::test::smallVirtualRig(1);
+	text.replace(text.find("recording: {"), 12, "recording: { codec: h264,");
+	auto parsed = parseRig(text, "test.yaml");
+	const bool refused = !parsed || !parsed->validate().ok();
+	ASSERT_TRUE(refused);
+	const std::string message = parsed ? parsed->validate().message : parsed.error().message;
+	EXPECT_NE(message.find("raw, ffv1"), std::string::npos) << message;
+	EXPECT_FALSE(parsed && record(*parsed, take(), {}));
+	EXPECT_FALSE(fs::exists(take()));
 }

@@ -19,10 +19,13 @@
 // (gop_size 1, FFV1 version 1, one slice, one thread: every packet is a key
 // frame that decodes alone, and the bytes do not depend on the machine), and
 // appends the packet exactly where raw storage appends the frame: the
-// journal record's offset and size point at the packet. Mono8 and Bayer are
-// coded as GRAY8 (the Bayer mosaic as grey, so the stored samples are the
-// sensor's), Bgr8 as BGR0 in FFV1's RGB mode; decoding gives back the input
-// bit-exact. It is deliberately not a Matroska file: Matroska writes its
+// journal record's offset and size point at the packet. Mono8 is coded as
+// GRAY8; Bayer as GRAY8 too, the mosaic's four colour sites rearranged into
+// four sub-images tiled 2x2 (manifest "bayer_layout": "planes"; a
+// permutation of the sensor's samples, so lossless, and about twice as
+// small as the interleaved mosaic, whose colour alternation defeats FFV1's
+// predictor); Bgr8 as BGR0 in FFV1's RGB mode. Decoding gives back the
+// input bit-exact. It is deliberately not a Matroska file: Matroska writes its
 // index (cues) and final sizes when the file is closed, so a killed
 // recorder would leave a file whose frames need recovery, while bare
 // packets with the journal keep every acknowledged frame readable, and a
