@@ -2,14 +2,16 @@
 // Copyright (C) 2026 The Timeslice authors
 //
 // capture_bench: records 4 and 8 paced cameras at 1080p30, 8-bit Bayer,
-// written raw, from the virtual backend and from Aravis' in-process fake
+// written raw or as FFV1 (--codec), from the virtual backend and from Aravis' in-process fake
 // camera (Fake_1, one instance per camera; the GigE fake on loopback can run
 // only once per host), and reports per camera the frames written against
 // the frames due, the drops, the CPU time per camera, and the writer's MB/s
 // next to a plain sequential write measured in the same run on the same disk.
+// With --codec ffv1 it also reports the bytes stored against the raw bytes
+// (the compression ratio) and the MB/s reaching the disk.
 //
 //   capture_bench [--duration S] [--cameras 4,8] [--backends virtual,aravis]
-//                 [--out DIR] [--rate R] [--size WxH]
+//                 [--out DIR] [--rate R] [--size WxH] [--codec raw|ffv1]
 //
 // The default duration is short (3 s) so the program can run in CI; the
 // 60-second figures are taken by hand: capture_bench --duration 60.
@@ -41,6 +43,7 @@ struct Args {
 	fs::path out;
 	double rate = 30;
 	int width = 1920, height = 1080;
+	std::string codec = "raw";
 };
 
 double cpuSeconds()
@@ -99,6 +102,7 @@ capture::Rig benchRig(const std::string &backend, int cameras, const Args &args)
 	rig.name = "bench-" + backend + "-" + std::to_string(cameras) + "cam";
 	rig.recording.queueDepth = 32;
 	rig.recording.minFreeMb = 2048;
+	rig.recording.codec = args.codec;
 	for (int i = 0; i < cameras; ++i) {
 		capture::CameraConfig c;
 		c.id = "cam" + std::to_string(i);
@@ -141,10 +145,13 @@ bool parse(int argc, char **argv, Args &args)
 				args.cameras.push_back(std::atoi(n.c_str()));
 		} else if (a == "--backends" && more) {
 			args.backends = splitList(argv[++i]);
+		} else if (a == "--codec" && more) {
+			args.codec = argv[++i];
 		} else
 			return false;
 	}
-	return args.duration > 0 && args.rate > 0 && !args.cameras.empty();
+	return args.duration > 0 && args.rate > 0 && !args.cameras.empty() &&
+	       (args.codec == "raw" || args.codec == "ffv1");
 }
 
 } // namespace
@@ -155,7 +162,8 @@ int main(int argc, char **argv)
 	if (!parse(argc, argv, args)) {
 		std::fprintf(stderr,
 		             "usage: capture_bench [--duration S] [--cameras 4,8] "
-		             "[--backends virtual,aravis] [--out DIR] [--rate R] [--size WxH]\n");
+		             "[--backends virtual,aravis] [--out DIR] [--rate R] [--size WxH] "
+		             "[--codec raw|ffv1]\n");
 		return 2;
 	}
 	const bool ownOut = args.out.empty();
@@ -169,10 +177,10 @@ int main(int argc, char **argv)
 		             ec.message().c_str());
 		return 1;
 	}
-	std::printf("capture_bench: %g s per run, %dx%d bayer_rggb8 raw at %g fps, takes in %s, "
+	std::printf("capture_bench: %g s per run, %dx%d bayer_rggb8 %s at %g fps, takes in %s, "
 	            "%u hardware threads\n",
-	            args.duration, args.width, args.height, args.rate, args.out.c_str(),
-	            std::thread::hardware_concurrency());
+	            args.duration, args.width, args.height, args.codec.c_str(), args.rate,
+	            args.out.c_str(), std::thread::hardware_concurrency());
 	const double seqSeconds = std::min(args.duration, 10.0);
 	const auto [seqBuffered, seqSynced] = sequentialWrite(args.out, seqSeconds);
 	std::printf("sequential write (%.0f s, 8 MB blocks): %.0f MB/s buffered, %.0f MB/s "
@@ -206,12 +214,14 @@ int main(int argc, char **argv)
 				continue;
 			}
 			const double due = args.duration * args.rate;
-			std::uint64_t bytes = 0, dropped = 0;
+			std::uint64_t bytes = 0, stored = 0, dropped = 0;
 			std::printf("%s, %d cameras (%s):\n", backend.c_str(), cameras,
 			            summary->manifest.stopReason.c_str());
 			for (const auto &c : summary->manifest.cameras) {
 				bytes += c.frames * core::frameBytes(c.format, c.width, c.height);
 				dropped += c.dropped;
+				stored +=
+				        fs::file_size(core::framesPath(take, c.id, args.codec), ec);
 				std::printf("  %-6s %6llu frames (due %.0f)  %4llu dropped  %llu "
 				            "skipped\n",
 				            c.id.c_str(), static_cast<unsigned long long>(c.frames),
@@ -228,6 +238,16 @@ int main(int argc, char **argv)
 			        static_cast<double>(bytes) / 1e6 / wall,
 			        100 * static_cast<double>(bytes) / 1e6 / wall / seqBuffered,
 			        100 * static_cast<double>(bytes) / 1e6 / wall / seqSynced);
+			if (args.codec != "raw")
+				std::printf(
+				        "  %s: %.0f MB stored for %.0f MB of frames, ratio %.2f; "
+				        "%.0f MB/s to disk\n",
+				        args.codec.c_str(), static_cast<double>(stored) / 1e6,
+				        static_cast<double>(bytes) / 1e6,
+				        stored > 0 ? static_cast<double>(bytes) /
+				                             static_cast<double>(stored)
+				                   : 0.0,
+				        static_cast<double>(stored) / 1e6 / wall);
 			std::fflush(stdout);
 			fs::remove_all(take, ec);
 		}

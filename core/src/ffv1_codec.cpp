@@ -42,7 +42,7 @@ std::string avText(int err)
 }
 
 /// Bayer is stored as its mosaic in grey (rearranged into colour planes,
-/// see planeIndex()): lossless, bit-exact, and the demosaicing stays a
+/// see planeRow()): lossless, bit-exact, and the demosaicing stays a
 /// viewing choice. BGR goes through FFV1's RGB mode
 /// (BGR0 in memory, the fourth byte unused).
 AVPixelFormat avFormat(PixelFormat format)
@@ -50,20 +50,34 @@ AVPixelFormat avFormat(PixelFormat format)
 	return format == PixelFormat::Bgr8 ? AV_PIX_FMT_BGR0 : AV_PIX_FMT_GRAY8;
 }
 
-/// Where mosaic sample (x, y) goes in the plane layout: the four colour
-/// sites (even/odd row x even/odd column) as four sub-images tiled 2x2 in a
-/// picture of the same size. Each sub-image is one colour, smooth where the
-/// scene is, so FFV1's predictor works on it; the mosaic interleaved as
-/// grey alternates colours every pixel and hardly compresses. A
-/// permutation: lossless, and the exact mosaic comes back.
-std::size_t planeIndex(int x, int y, int width, int height)
+/// The Bayer plane layout: the four colour sites (even/odd row x even/odd
+/// column) as four sub-images tiled 2x2 in a picture of the same size. Each
+/// sub-image is one colour, smooth where the scene is, so FFV1's predictor
+/// works on it; the mosaic interleaved as grey alternates colours every
+/// pixel and hardly compresses. A permutation: lossless, the exact mosaic
+/// comes back. Mosaic row y is plane row planeRow(y), its even columns go to
+/// the left half and its odd columns to the right half.
+int planeRow(int y, int height)
 {
-	const int left = (width + 1) / 2; // columns of the even-column sites
-	const int top = (height + 1) / 2; // rows of the even-row sites
-	const int px = (x & 1) ? left + x / 2 : x / 2;
-	const int py = (y & 1) ? top + y / 2 : y / 2;
-	return static_cast<std::size_t>(py) * static_cast<std::size_t>(width) +
-	       static_cast<std::size_t>(px);
+	return (y & 1) ? (height + 1) / 2 + y / 2 : y / 2;
+}
+
+void mosaicToPlanes(const std::uint8_t *src, std::uint8_t *dst, int width)
+{
+	const int left = (width + 1) / 2;
+	for (int x = 0; x < left; ++x)
+		dst[x] = src[2 * x];
+	for (int x = 0; x < width / 2; ++x)
+		dst[left + x] = src[2 * x + 1];
+}
+
+void planesToMosaic(const std::uint8_t *src, std::uint8_t *dst, int width)
+{
+	const int left = (width + 1) / 2;
+	for (int x = 0; x < left; ++x)
+		dst[2 * x] = src[x];
+	for (int x = 0; x < width / 2; ++x)
+		dst[2 * x + 1] = src[left + x];
 }
 
 /// Copies packed frame rows into \p frame (BGR8 widened to BGR0, Bayer
@@ -73,14 +87,11 @@ void toFrame(PixelFormat format, int width, int height, const std::uint8_t *src,
 	const auto w = static_cast<std::size_t>(width);
 	if (format == PixelFormat::BayerRggb8) {
 		for (int y = 0; y < height; ++y)
-			for (int x = 0; x < width; ++x) {
-				const std::size_t p = planeIndex(x, y, width, height);
-				frame.data[0]
-				          [static_cast<std::ptrdiff_t>(p / w) * frame.linesize[0] +
-				           static_cast<std::ptrdiff_t>(p % w)] =
-				        src[static_cast<std::size_t>(y) * w +
-				            static_cast<std::size_t>(x)];
-			}
+			mosaicToPlanes(src + static_cast<std::size_t>(y) * w,
+			               frame.data[0] +
+			                       static_cast<std::ptrdiff_t>(planeRow(y, height)) *
+			                               frame.linesize[0],
+			               width);
 		return;
 	}
 	for (int y = 0; y < height; ++y) {
@@ -105,13 +116,10 @@ void fromFrame(PixelFormat format, int width, int height, const AVFrame &frame, 
 	const auto w = static_cast<std::size_t>(width);
 	if (format == PixelFormat::BayerRggb8) {
 		for (int y = 0; y < height; ++y)
-			for (int x = 0; x < width; ++x) {
-				const std::size_t p = planeIndex(x, y, width, height);
-				out[static_cast<std::size_t>(y) * w + static_cast<std::size_t>(x)] =
-				        frame.data[0][static_cast<std::ptrdiff_t>(p / w) *
-				                              frame.linesize[0] +
-				                      static_cast<std::ptrdiff_t>(p % w)];
-			}
+			planesToMosaic(frame.data[0] +
+			                       static_cast<std::ptrdiff_t>(planeRow(y, height)) *
+			                               frame.linesize[0],
+			               out + static_cast<std::size_t>(y) * w, width);
 		return;
 	}
 	for (int y = 0; y < height; ++y) {

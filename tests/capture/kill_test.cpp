@@ -37,18 +37,19 @@ std::uintmax_t journalRecords(const fs::path &take, const std::string &id)
 	return ec || size < 16 ? 0 : (size - 16) / 48;
 }
 
-} // namespace
-
-TEST_F(Kill, EveryAcknowledgedFrameSurvivesSigkill)
+/// Records a rig stored as \p codec in a child process, kills it with
+/// SIGKILL mid-take, and checks every acknowledged frame bit-exact.
+void killAndCheck(const fs::path &take, const std::string &codec)
 {
 	// Paced at 500 frames/s: fast enough to be killed mid-write, few enough
 	// frames to check them all.
 	std::string text = timeslice::test::smallVirtualRig(3, "bayer_rggb8");
 	text.replace(text.find("paced: false"), 12, "paced: true");
 	text.replace(text.find("rate: 30"), 8, "rate: 500");
+	text.replace(text.find("recording: {"), 12, "recording: { codec: " + codec + ",");
 	auto rig = parseRig(text, "kill.yaml");
 	ASSERT_TRUE(rig) << rig.error().message;
-	const fs::path take = dir_ / "take";
+	ASSERT_EQ(rig->recording.codec, codec);
 
 	const pid_t child = ::fork();
 	ASSERT_GE(child, 0);
@@ -100,4 +101,20 @@ TEST_F(Kill, EveryAcknowledgedFrameSurvivesSigkill)
 	EXPECT_TRUE(again->repairNote().empty()) << again->repairNote();
 	for (std::size_t c = 0; c < rig->cameras.size(); ++c)
 		EXPECT_EQ(again->frames(c).size(), reader->frames(c).size());
+	EXPECT_EQ(again->manifest().storage, codec);
+}
+
+} // namespace
+
+TEST_F(Kill, EveryAcknowledgedFrameSurvivesSigkill)
+{
+	killAndCheck(dir_ / "take", "raw");
+}
+
+TEST_F(Kill, EveryAcknowledgedFfv1FrameSurvivesSigkill)
+{
+	if (!timeslice::core::ffv1StorageAvailable())
+		GTEST_SKIP() << "built without FFmpeg: no FFV1 storage";
+	killAndCheck(dir_ / "take", "ffv1");
+	EXPECT_TRUE(fs::exists(dir_ / "take" / "c0" / "frames.ffv1"));
 }
