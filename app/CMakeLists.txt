@@ -6,6 +6,11 @@ timeslice_add_executable(timeslice
   SRCS ${TS_APP_SRCS}
   LINK_LIBS timeslice_core timeslice_effects timeslice_capture CLI11::CLI11 Threads::Threads)
 target_include_directories(timeslice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# take export muxes FFV1 packets into Matroska through libavformat.
+if(TS_HAVE_FFMPEG)
+  target_link_libraries(timeslice PRIVATE PkgConfig::TS_FFMPEG)
+  target_compile_definitions(timeslice PRIVATE TS_HAVE_FFMPEG=1)
+endif()
 
 # timeslice-view: the real-time GLFW viewer (needs an X server; tests run it
 # under xvfb-run).

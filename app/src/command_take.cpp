@@ -1,13 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
 // Copyright (C) 2026 The Timeslice authors
 //
-// timeslice take info DIR [--json] and timeslice take frames DIR --camera C
-// -o DIR2: what a take holds, and its frames as images.
+// timeslice take info DIR [--json], timeslice take frames DIR --camera C
+// -o DIR2 and timeslice take export DIR --camera C -o out.mkv: what a take
+// holds, its frames as images, and an FFV1 camera as a Matroska file.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +18,12 @@
 #include "commands.h"
 #include "timeslice/core/image_io.h"
 #include "timeslice/core/take.h"
+
+#ifdef TS_HAVE_FFMPEG
+extern "C" {
+#include <libavformat/avformat.h>
+}
+#endif
 
 namespace timeslice::app {
 
@@ -79,10 +88,16 @@ int runInfo(const std::string &dir, bool json)
 		               { "stop_reason", m.stopReason },
 		               { "storage", m.storage },
 		               { "cameras", nlohmann::json::array() } };
+	if (m.storage == "ffv1")
+		out["codec"] = { { "name", "ffv1" },
+			         { "version", m.ffv1.version },
+			         { "context_model", m.ffv1.contextModel },
+			         { "coder", m.ffv1.coder } };
 	if (!json)
-		std::printf("take %s (%s), started %s, %s%s: %s\n", dir.c_str(), m.name.c_str(),
-		            m.startTimeUtc.c_str(), m.complete ? "complete" : "incomplete",
-		            m.repaired ? ", repaired" : "", m.stopReason.c_str());
+		std::printf("take %s (%s, %s), started %s, %s%s: %s\n", dir.c_str(), m.name.c_str(),
+		            m.storage.c_str(), m.startTimeUtc.c_str(),
+		            m.complete ? "complete" : "incomplete", m.repaired ? ", repaired" : "",
+		            m.stopReason.c_str());
 	for (std::size_t i = 0; i < m.cameras.size(); ++i) {
 		const auto &c = m.cameras[i];
 		const auto frames = take->frames(i);
@@ -143,6 +158,120 @@ int runInfo(const std::string &dir, bool json)
 		std::printf("%s\n", out.dump(2).c_str());
 	return 0;
 }
+
+struct ExportArgs {
+	std::string dir;
+	std::string camera;
+	std::string out;
+};
+
+#ifdef TS_HAVE_FFMPEG
+
+std::string avText(int err)
+{
+	char text[AV_ERROR_MAX_STRING_SIZE] = {};
+	av_strerror(err, text, sizeof(text));
+	return text;
+}
+
+struct OutputDeleter {
+	void operator()(AVFormatContext *c) const
+	{
+		if (c->pb)
+			avio_closep(&c->pb);
+		avformat_free_context(c);
+	}
+};
+struct PacketDeleter {
+	void operator()(AVPacket *p) const { av_packet_free(&p); }
+};
+
+/// Muxes one camera's FFV1 packets into Matroska, stream-copied: every
+/// packet a key frame, timestamps from the device clock (relative to the
+/// first frame).
+int runExport(const ExportArgs &args)
+{
+	auto take = core::TakeReader::open(args.dir);
+	if (!take)
+		return fail(take.error());
+	auto index = take->cameraIndex(args.camera);
+	if (!index)
+		return fail(index.error());
+	if (take->manifest().storage != "ffv1")
+		return fail(args.dir + ": stored " + take->manifest().storage +
+		            "; export copies FFV1 packets (record with codec: ffv1, or use take "
+		            "frames)");
+	std::error_code ec;
+	if (fs::exists(args.out, ec))
+		return fail(args.out + ": exists already; export never overwrites");
+	const auto &cam = take->manifest().cameras[*index];
+	AVFormatContext *raw = nullptr;
+	if (const int e =
+	            avformat_alloc_output_context2(&raw, nullptr, "matroska", args.out.c_str());
+	    e < 0)
+		return fail(args.out + ": no Matroska muxer (" + avText(e) + ")");
+	std::unique_ptr<AVFormatContext, OutputDeleter> out(raw);
+	AVStream *stream = avformat_new_stream(out.get(), nullptr);
+	std::unique_ptr<AVPacket, PacketDeleter> packet(av_packet_alloc());
+	if (!stream || !packet)
+		return fail("out of memory");
+	stream->codecpar->codec_type = AVMEDIA_TYPE_VIDEO;
+	stream->codecpar->codec_id = AV_CODEC_ID_FFV1;
+	stream->codecpar->width = cam.width;
+	stream->codecpar->height = cam.height;
+	stream->codecpar->format =
+	        cam.format == core::PixelFormat::Bgr8 ? AV_PIX_FMT_0RGB32 : AV_PIX_FMT_GRAY8;
+	stream->time_base = AVRational { 1, 1000 };
+	if (const int e = avio_open(&out->pb, args.out.c_str(), AVIO_FLAG_WRITE); e < 0)
+		return fail(args.out + ": cannot create (" + avText(e) + ")");
+	if (const int e = avformat_write_header(out.get(), nullptr); e < 0)
+		return fail(args.out + ": cannot write the header (" + avText(e) + ")");
+	const fs::path store = core::framesPath(args.dir, cam.id, "ffv1");
+	std::ifstream in(store, std::ios::binary);
+	if (!in)
+		return fail(store.string() + ": cannot open");
+	const auto frames = take->frames(*index);
+	const std::int64_t firstNs = frames.empty() ? 0 : frames.front().deviceNs;
+	std::int64_t lastPts = -1;
+	for (const auto &r : frames) {
+		if (const int e = av_new_packet(packet.get(), static_cast<int>(r.size)); e < 0)
+			return fail("out of memory (" + avText(e) + ")");
+		in.seekg(static_cast<std::streamoff>(r.offset));
+		if (!in.read(reinterpret_cast<char *>(packet->data),
+		             static_cast<std::streamsize>(r.size)))
+			return fail(store.string() + ": cannot read frame " +
+			            std::to_string(r.sequence));
+		// Matroska keeps milliseconds: two frames in the same millisecond
+		// would share a timestamp, so a later one moves up by one.
+		std::int64_t pts = av_rescale_q(r.deviceNs - firstNs,
+		                                AVRational { 1, 1'000'000'000 }, stream->time_base);
+		pts = std::max(pts, lastPts + 1);
+		lastPts = pts;
+		packet->pts = packet->dts = pts;
+		packet->stream_index = stream->index;
+		packet->flags |= AV_PKT_FLAG_KEY;
+		if (const int e = av_interleaved_write_frame(out.get(), packet.get()); e < 0)
+			return fail(args.out + ": cannot write frame " +
+			            std::to_string(r.sequence) + " (" + avText(e) + ")");
+	}
+	if (const int e = av_write_trailer(out.get()); e < 0)
+		return fail(args.out + ": cannot finish (" + avText(e) + ")");
+	std::printf("exported %zu frames of camera %s to %s (FFV1 in Matroska, stream copy%s)\n",
+	            frames.size(), args.camera.c_str(), args.out.c_str(),
+	            cam.format == core::PixelFormat::BayerRggb8
+	                    ? "; Bayer as its four colour planes, as stored"
+	                    : "");
+	return 0;
+}
+
+#else
+
+int runExport(const ExportArgs &)
+{
+	return fail("take export needs FFmpeg's libavformat, which this build does not have");
+}
+
+#endif
 
 struct FramesArgs {
 	std::string dir;
@@ -223,9 +352,18 @@ Command addTakeCommand(CLI::App &app)
 	        ->capture_default_str();
 	frames->add_option("--first", framesArgs->first, "Index of the first frame to write");
 	frames->add_option("--count", framesArgs->count, "Frames to write (0: all)");
-	return { cmd, [info, infoDir, infoJson, framesArgs] {
+	auto exportArgs = std::make_shared<ExportArgs>();
+	CLI::App *exportCmd = cmd->add_subcommand(
+	        "export", "Mux one camera of an ffv1 take into Matroska (packets copied)");
+	exportCmd->add_option("dir", exportArgs->dir, "Take folder")->required();
+	exportCmd->add_option("--camera", exportArgs->camera, "Camera id")->required();
+	exportCmd->add_option("-o,--out", exportArgs->out, "Output .mkv (must not exist)")
+	        ->required();
+	return { cmd, [info, infoDir, infoJson, framesArgs, exportCmd, exportArgs] {
 		        if (info->parsed())
 			        return runInfo(*infoDir, *infoJson);
+		        if (exportCmd->parsed())
+			        return runExport(*exportArgs);
 		        return runFrames(*framesArgs);
 		} };
 }

@@ -18,6 +18,7 @@
 
 #include "capture_test_support.h"
 #include "test_support.h"
+#include "timeslice/capture/source.h"
 #include "timeslice/core/image_io.h"
 #include "timeslice/core/take.h"
 
@@ -222,4 +223,78 @@ TEST_F(CaptureCli, SigintStopsARecordingCleanly)
 	EXPECT_EQ(reader->manifest().stopReason, "interrupted");
 	EXPECT_TRUE(reader->repairNote().empty());
 	EXPECT_GE(reader->manifest().cameras[1].frames, 5u);
+}
+
+TEST_F(CaptureCli, Ffv1TakeExportsToMatroskaThatDecodesToTheSameFrames)
+{
+	std::string text = timeslice::test::smallVirtualRig(1, "mono8");
+	text.replace(text.find("recording: {"), 12, "recording: { codec: ffv1,");
+	const std::string rig = rigFile(text);
+	const CliRun rec = run("record " + rig + " --duration 10 --max-frames 8 --out " + takes() +
+	                       " --take f");
+	if (!timeslice::core::ffv1StorageAvailable()) {
+		EXPECT_NE(rec.exitCode, 0);
+		EXPECT_NE(rec.output.find("ffv1"), std::string::npos) << rec.output;
+		return;
+	}
+	ASSERT_EQ(rec.exitCode, 0) << rec.output;
+	const std::string take = takes() + "/f";
+	const CliRun info = run("take info " + take + " --json", true);
+	ASSERT_EQ(info.exitCode, 0) << info.output;
+	const auto json = nlohmann::json::parse(info.out);
+	EXPECT_EQ(json["storage"], "ffv1");
+	EXPECT_EQ(json["codec"]["version"], 1);
+
+	const fs::path mkv = dir_ / "c0.mkv";
+	const CliRun exp = run("take export " + take + " --camera c0 -o " + mkv.string());
+	ASSERT_EQ(exp.exitCode, 0) << exp.output;
+	EXPECT_NE(exp.output.find("exported 8 frames"), std::string::npos) << exp.output;
+	const CliRun again = run("take export " + take + " --camera c0 -o " + mkv.string());
+	EXPECT_NE(again.exitCode, 0);
+	EXPECT_NE(again.output.find("never overwrites"), std::string::npos) << again.output;
+
+	// The Matroska file, read back through the file backend, holds the
+	// take's frames bit-exact.
+	auto reader = timeslice::core::TakeReader::open(take);
+	ASSERT_TRUE(reader) << reader.error().message;
+	const auto frames = reader->frames(0);
+	ASSERT_EQ(frames.size(), 8u);
+	timeslice::capture::CameraConfig c;
+	c.id = "mkv";
+	c.backend = "file";
+	c.device = mkv.string();
+	c.format = timeslice::core::PixelFormat::Mono8;
+	c.width = 64;
+	c.height = 48;
+	c.rate = 30;
+	c.options["paced"] = "false";
+	auto source = timeslice::capture::openSource(c);
+	ASSERT_TRUE(source) << source.error().message;
+	ASSERT_TRUE((*source)->start());
+	std::size_t n = 0;
+	for (;;) {
+		auto frame = (*source)->next();
+		ASSERT_TRUE(frame) << frame.error().message;
+		if (!*frame)
+			break;
+		ASSERT_LT(n, frames.size());
+		auto stored = reader->readFrame(0, frames[n]);
+		ASSERT_TRUE(stored);
+		EXPECT_EQ((*frame)->data, *stored) << "frame " << n;
+		++n;
+	}
+	(*source)->stop();
+	EXPECT_EQ(n, frames.size());
+
+	// A raw take has no packets to copy: refused, saying why.
+	const std::string rawRig = rigFile(timeslice::test::smallVirtualRig(1, "mono8"));
+	ASSERT_EQ(run("record " + rawRig + " --duration 10 --max-frames 2 --out " + takes() +
+	              " --take r")
+	                  .exitCode,
+	          0);
+	const CliRun raw =
+	        run("take export " + takes() + "/r --camera c0 -o " + (dir_ / "r.mkv").string());
+	EXPECT_NE(raw.exitCode, 0);
+	EXPECT_NE(raw.output.find("stored raw"), std::string::npos) << raw.output;
+	EXPECT_FALSE(fs::exists(dir_ / "r.mkv"));
 }
