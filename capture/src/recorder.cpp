@@ -3,6 +3,7 @@
 #include "timeslice/capture/recorder.h"
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <ctime>
 #include <deque>
@@ -99,9 +100,11 @@ struct CameraRun {
 	std::unique_ptr<Source> source;
 	core::TakeCameraWriter *writer = nullptr;
 	std::size_t capacity = 16;
+	bool waitForSpace = false; ///< The source is not live: wait rather than drop.
 
 	std::mutex mutex;
 	std::condition_variable ready;
+	std::condition_variable space; // a queued frame was taken
 	std::deque<Item> queue; // guarded by mutex
 	std::size_t queuedFrames = 0; // guarded by mutex
 	bool captureDone = false; // guarded by mutex
@@ -149,7 +152,12 @@ void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int6
 			break;
 		}
 		{
-			const std::lock_guard lock(cam.mutex);
+			std::unique_lock lock(cam.mutex);
+			// A source that waits for its reader loses nothing by waiting;
+			// the timeout rechecks the stop request.
+			while (cam.waitForSpace && cam.queuedFrames >= cam.capacity &&
+			       !stop.requested())
+				cam.space.wait_for(lock, std::chrono::milliseconds(20));
 			if (cam.queuedFrames < cam.capacity) {
 				cam.queue.push_back(Item { frame, {} });
 				++cam.queuedFrames;
@@ -195,6 +203,7 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 				--cam.queuedFrames;
 			cam.depth.store(cam.queuedFrames);
 		}
+		cam.space.notify_one();
 		// A frame's offset and size are the writer's to say (an FFV1 packet's
 		// size is known once it is encoded).
 		JournalRecord record = item.frame ? JournalRecord { JournalKind::Frame,
@@ -334,6 +343,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			return std::unexpected(source.error());
 		auto cam = std::make_unique<CameraRun>();
 		cam->source = std::move(*source);
+		cam->waitForSpace = !cam->source->capabilities().live;
 		cam->capacity = static_cast<std::size_t>(
 		        options.queueDepth > 0 ? options.queueDepth : rig.recording.queueDepth);
 		cams.push_back(std::move(cam));

@@ -109,10 +109,15 @@ TEST_F(FileBackend, RecordingAClipKeepsItsAudio)
 		GTEST_SKIP() << "the ffmpeg command-line tool is not installed";
 	Rig rig;
 	rig.cameras = { camera(PixelFormat::BayerRggb8) };
-	auto summary = record(rig, dir_ / "take", RecorderOptions {});
+	// An unpaced file waits for the writer: even a one-frame queue loses
+	// nothing (a camera would drop there).
+	RecorderOptions options;
+	options.queueDepth = 1;
+	auto summary = record(rig, dir_ / "take", options);
 	ASSERT_TRUE(summary) << summary.error().message;
 	EXPECT_EQ(summary->manifest.stopReason, "end of stream");
 	EXPECT_EQ(summary->manifest.cameras[0].frames, 25u);
+	EXPECT_EQ(summary->manifest.cameras[0].dropped, 0u);
 	EXPECT_GT(fs::file_size(dir_ / "take" / "clip" / "audio.wav"), 30000u);
 }
 

@@ -68,12 +68,15 @@ using PacketPtr = std::unique_ptr<AVPacket, PacketFreer>;
 using SwsPtr = std::unique_ptr<SwsContext, SwsFreer>;
 using SwrPtr = std::unique_ptr<SwrContext, SwrFreer>;
 
-Capabilities fileCapabilities(bool audio)
+Capabilities fileCapabilities(bool audio, bool paced)
 {
 	Capabilities caps;
 	caps.formats = { PixelFormat::Bgr8, PixelFormat::Mono8, PixelFormat::BayerRggb8 };
 	caps.deviceTimestamps = true;
 	caps.audio = audio;
+	// Paced, a file stands in for a camera and is recorded like one;
+	// unpaced, it is read as fast as the recorder takes it.
+	caps.live = paced;
 	return caps;
 }
 
@@ -175,7 +178,7 @@ public:
 	~VideoFileSource() override { stop(); }
 
 	const CameraConfig &config() const override { return config_; }
-	Capabilities capabilities() const override { return fileCapabilities(hasAudio()); }
+	Capabilities capabilities() const override { return fileCapabilities(hasAudio(), paced_); }
 	Result<void> start() override
 	{
 		pacer_.start();
@@ -361,7 +364,7 @@ public:
 	{}
 	~ImageFolderSource() override { stop(); }
 	const CameraConfig &config() const override { return config_; }
-	Capabilities capabilities() const override { return fileCapabilities(false); }
+	Capabilities capabilities() const override { return fileCapabilities(false, paced_); }
 	Result<void> start() override
 	{
 		pacer_.start();

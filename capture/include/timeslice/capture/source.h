@@ -73,6 +73,11 @@ struct Capabilities {
 	bool gain = false; ///< Gain can be set.
 	bool deviceTimestamps = false; ///< Frames carry the device's own clock.
 	bool audio = false; ///< An audio track is kept for time alignment.
+	/// Frames come at the device's pace and are lost when not taken in time
+	/// (a camera). false: the source waits for its reader (a file read as fast
+	/// as it decodes), so a recorder waits for queue space instead of
+	/// dropping.
+	bool live = true;
 };
 
 /// \brief One device a backend found.
