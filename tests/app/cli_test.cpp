@@ -19,29 +19,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-	int exitCode = -1;
-	std::string output; ///< stdout and stderr together.
-};
+using CliRun = timeslice::test::ShellRun;
 
 /// Runs timeslice with \p args; \p environment (e.g. "NAME=value ") is
-/// prefixed to the shell command.
+/// prefixed to the shell command. stdout and stderr together.
 CliRun runTimeslice(const std::string &args, const std::string &environment = {})
 {
-	const char *bin = std::getenv("TIMESLICE_BIN");
-	const fs::path exe = fs::path(bin ? bin : ".") / "timeslice";
-	const std::string cmd = environment + exe.string() + " " + args + " 2>&1";
-	CliRun run;
-	FILE *pipe = popen(cmd.c_str(), "r");
-	if (!pipe)
-		return run;
-	char buf[4096];
-	size_t n;
-	while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0)
-		run.output.append(buf, n);
-	const int status = pclose(pipe);
-	run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-	return run;
+	return timeslice::test::runShell(environment + timeslice::test::builtProgram().string() +
+	                                 " " + args);
 }
 
 class Cli : public timeslice::test::ScratchDirTest

@@ -17,25 +17,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct ShellRun {
-	int exitCode = -1;
-	std::string output;
-};
-
-ShellRun shell(const std::string &command)
-{
-	ShellRun run;
-	FILE *pipe = popen((command + " 2>&1").c_str(), "r");
-	if (!pipe)
-		return run;
-	char buf[4096];
-	std::size_t n;
-	while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0)
-		run.output.append(buf, n);
-	const int status = pclose(pipe);
-	run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-	return run;
-}
+using timeslice::test::runShell;
+using timeslice::test::ShellRun;
 
 class View : public timeslice::test::ScratchDirTest
 {
@@ -43,11 +26,10 @@ protected:
 	void SetUp() override
 	{
 		ScratchDirTest::SetUp();
-		const char *bin = std::getenv("TIMESLICE_BIN");
-		viewer_ = fs::path(bin ? bin : ".") / "timeslice-view";
+		viewer_ = timeslice::test::builtProgram("timeslice-view");
 		if (!fs::exists(viewer_))
 			GTEST_SKIP() << "timeslice-view not built (GLFW 3.3 missing)";
-		if (shell("command -v xvfb-run").exitCode != 0)
+		if (runShell("command -v xvfb-run").exitCode != 0)
 			GTEST_SKIP() << "xvfb-run not installed: no X server for the GLFW window";
 		a_ = (dir_ / "a.png").string();
 		b_ = (dir_ / "b.png").string();
@@ -59,7 +41,7 @@ protected:
 
 	ShellRun view(const std::string &args)
 	{
-		return shell("xvfb-run -a " + viewer_.string() + " " + args);
+		return runShell("xvfb-run -a " + viewer_.string() + " " + args);
 	}
 
 	fs::path viewer_;

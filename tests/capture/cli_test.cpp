@@ -26,32 +26,22 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// A timeslice run: exit code, and stdout with stderr (or stdout alone).
 struct CliRun {
 	int exitCode = -1;
-	std::string output; ///< stdout and stderr together.
+	std::string output; ///< stdout and stderr together (stdout alone when asked for).
 	std::string out; ///< stdout alone (when asked for).
 };
 
 fs::path exe()
 {
-	const char *bin = std::getenv("TIMESLICE_BIN");
-	return fs::path(bin ? bin : ".") / "timeslice";
+	return timeslice::test::builtProgram();
 }
 
 CliRun run(const std::string &args, bool stdoutOnly = false)
 {
-	const std::string cmd =
-	        exe().string() + " " + args + (stdoutOnly ? " 2>/dev/null" : " 2>&1");
-	CliRun r;
-	FILE *pipe = popen(cmd.c_str(), "r");
-	if (!pipe)
-		return r;
-	char buf[4096];
-	size_t n;
-	while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0)
-		r.output.append(buf, n);
-	const int status = pclose(pipe);
-	r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+	const auto shell = timeslice::test::runShell(exe().string() + " " + args, stdoutOnly);
+	CliRun r { shell.exitCode, shell.output, {} };
 	if (stdoutOnly)
 		r.out = r.output;
 	return r;

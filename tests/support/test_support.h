@@ -5,12 +5,14 @@
 // synthetic images with known motion.
 #pragma once
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <opencv2/core.hpp>
@@ -26,6 +28,36 @@ inline std::filesystem::path dataDir()
 		return {};
 	std::filesystem::path dir(env);
 	return std::filesystem::is_directory(dir) ? dir : std::filesystem::path {};
+}
+
+/// Exit code and output of a shell command.
+struct ShellRun {
+	int exitCode = -1; ///< -1 if it could not run or did not exit normally.
+	std::string output;
+};
+
+/// Runs \p command through the shell and collects its stdout, and its
+/// stderr too unless \p stdoutOnly (then stderr is discarded).
+inline ShellRun runShell(const std::string &command, bool stdoutOnly = false)
+{
+	ShellRun run;
+	FILE *pipe = popen((command + (stdoutOnly ? " 2>/dev/null" : " 2>&1")).c_str(), "r");
+	if (!pipe)
+		return run;
+	char buf[4096];
+	std::size_t n;
+	while ((n = std::fread(buf, 1, sizeof(buf), pipe)) > 0)
+		run.output.append(buf, n);
+	const int status = pclose(pipe);
+	run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+	return run;
+}
+
+/// A program built beside the timeslice CLI (TIMESLICE_BIN, set by ctest).
+inline std::filesystem::path builtProgram(const std::string &name = "timeslice")
+{
+	const char *bin = std::getenv("TIMESLICE_BIN");
+	return std::filesystem::path(bin ? bin : ".") / name;
 }
 
 /// Debian opencv-doc's sample data, or empty if not installed.
