@@ -217,14 +217,17 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 			cam.gaps.fetch_add(record.sequence - last - 1);
 		haveLast = true;
 		last = std::max(last, record.sequence);
-		if (failed) {
-			// After a write error nothing more reaches the disk; what was
-			// still queued is counted as dropped.
+		// After a write error nothing more reaches the disk; this item and
+		// what is still queued are journalled (in memory) as dropped.
+		auto journalDropped = [&] {
 			cam.records.push_back(JournalRecord { JournalKind::Dropped, record.sequence,
 			                                      record.deviceNs, record.hostNs, 0,
 			                                      0 });
 			if (item.frame)
 				cam.dropped.fetch_add(1);
+		};
+		if (failed) {
+			journalDropped();
 			continue;
 		}
 		Result<void> ok;
@@ -243,11 +246,7 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 		if (!ok) {
 			failed = true;
 			stop.request("write failed: " + ok.error().message);
-			cam.records.push_back(JournalRecord { JournalKind::Dropped, record.sequence,
-			                                      record.deviceNs, record.hostNs, 0,
-			                                      0 });
-			if (item.frame)
-				cam.dropped.fetch_add(1);
+			journalDropped();
 			continue;
 		}
 		cam.records.push_back(record);
