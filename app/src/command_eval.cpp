@@ -28,6 +28,7 @@ struct EvalArgs {
 	int limit = 0;
 	int threads = 0;
 	bool quiet = false;
+	bool unevenViews = false;
 };
 
 struct Score {
@@ -42,7 +43,10 @@ int runEval(const EvalArgs &args)
 		return fail(args.data.string() +
 		            ": no such data folder (set TIMESLICE_DATA or pass "
 		            "the folder)");
-	std::vector<EvalSet> sets = discoverSets(args.data);
+	auto discovered = discoverSets(args.data, args.unevenViews);
+	if (!discovered)
+		return fail(discovered.error());
+	std::vector<EvalSet> sets = std::move(*discovered);
 	if (!args.sets.empty()) {
 		std::vector<EvalSet> chosen;
 		for (const std::string &name : args.sets) {
@@ -141,6 +145,9 @@ int runEval(const EvalArgs &args)
 			            s.images, method->name().c_str(), s.psnr / s.images,
 			            s.ssim / s.images, s.seconds / s.pairs);
 		}
+	for (const EvalSet &set : sets)
+		for (const std::string &note : set.notes)
+			std::printf("note: %s: %s\n", set.name.c_str(), note.c_str());
 	return 0;
 }
 
@@ -183,6 +190,9 @@ Command addEvalCommand(CLI::App &app)
 	cmd->add_option("--csv", args->csv, "Also write every score to this CSV file");
 	cmd->add_option("--threads", args->threads, "Worker threads (0 = all cores)");
 	cmd->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+	cmd->add_flag("--uneven-views", args->unevenViews,
+	              "Keep every ring view k between k-d and k+d, also where the ring's angles "
+	              "file shows it is not halfway between them (capture gaps)");
 	return { cmd, [args] { return runEval(*args); } };
 }
 

@@ -3,7 +3,11 @@
 #include "evaluation.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -33,7 +37,7 @@ std::vector<fs::path> sortedSubfolders(const fs::path &dir)
 EvalSet tripletSet(const fs::path &root, const std::string &name, const std::string &description,
                    const char *a, const char *b, const char *truth)
 {
-	EvalSet set { name, description, {} };
+	EvalSet set { name, description, {}, {} };
 	for (const fs::path &dir : sortedSubfolders(root))
 		if (fs::exists(dir / a) && fs::exists(dir / b) && fs::exists(dir / truth))
 			set.cases.push_back({ dir.filename().string(),
@@ -55,7 +59,7 @@ std::string numbered(const char *pattern, int n)
 EvalSet keyframeSet(const fs::path &dir, const std::string &name, const std::string &description,
                     const char *pattern, int first, int step)
 {
-	EvalSet set { name, description, {} };
+	EvalSet set { name, description, {}, {} };
 	for (int k = first; fs::exists(dir / numbered(pattern, k + step)); k += step) {
 		EvalCase c { numbered(pattern, k),
 			     dir / numbered(pattern, k),
@@ -73,7 +77,7 @@ EvalSet keyframeSet(const fs::path &dir, const std::string &name, const std::str
 EvalSet heldOutViewSet(const fs::path &dir, const std::string &name, const std::string &description,
                        const char *pattern, int first, int last, int d)
 {
-	EvalSet set { name, description, {} };
+	EvalSet set { name, description, {}, {} };
 	for (int k = first + d; k + d <= last; ++k) {
 		const fs::path a = dir / numbered(pattern, k - d),
 		               b = dir / numbered(pattern, k + d),
@@ -82,6 +86,101 @@ EvalSet heldOutViewSet(const fs::path &dir, const std::string &name, const std::
 			set.cases.push_back({ numbered(pattern, k), a, b, { { 0.5, truth } } });
 	}
 	return set;
+}
+
+/// Where each view of a ring sits: latitude and longitude in degrees.
+struct RingAngle {
+	double latitude = 0.0, longitude = 0.0;
+};
+
+/// Reads a Middlebury multi-view angles file, one "lat lon image" per line.
+core::Result<std::map<std::string, RingAngle>> readRingAngles(const fs::path &file)
+{
+	std::ifstream in(file);
+	if (!in)
+		return core::makeError(core::ErrorCode::IoError, file.string() + ": cannot read");
+	std::map<std::string, RingAngle> angles;
+	std::string line;
+	for (int number = 1; std::getline(in, line); ++number) {
+		if (line.find_first_not_of(" \t\r") == std::string::npos)
+			continue;
+		std::istringstream fields(line);
+		RingAngle angle;
+		std::string image;
+		if (!(fields >> angle.latitude >> angle.longitude >> image) ||
+		    !std::isfinite(angle.latitude) || !std::isfinite(angle.longitude))
+			return core::makeError(core::ErrorCode::InvalidData,
+			                       file.string() + ":" + std::to_string(number) +
+			                               ": expected \"latitude longitude image\"");
+		angles[image] = angle;
+	}
+	return angles;
+}
+
+/// Signed difference b - a of two longitudes, in (-180, 180].
+double longitudeStep(double a, double b)
+{
+	double step = std::fmod(b - a, 360.0);
+	if (step > 180.0)
+		step -= 360.0;
+	if (step <= -180.0)
+		step += 360.0;
+	return step;
+}
+
+/// Keeps the cases of a ring set whose truth lies halfway between its key
+/// views: all three at one latitude, and both longitude steps \p d times
+/// the ring's usual step (the most common step between numbered
+/// neighbours). A capture ring with gaps (the gantry skipped positions, or
+/// a view was retaken from the other hemisphere) otherwise puts views tens
+/// of degrees apart, or not between their neighbours at all, into a test of
+/// interpolation at t = 0.5.
+core::Result<void> keepEvenlySpaced(EvalSet &set, const fs::path &anglesFile, int d)
+{
+	auto angles = readRingAngles(anglesFile);
+	if (!angles)
+		return std::unexpected(angles.error());
+	auto angleOf = [&](const fs::path &image) -> const RingAngle * {
+		auto it = angles->find(image.filename().string());
+		return it == angles->end() ? nullptr : &it->second;
+	};
+	// The usual step, rounded to 0.01 degrees, from consecutive cases.
+	std::map<long, int> stepCount;
+	for (const EvalCase &c : set.cases) {
+		const RingAngle *a = angleOf(c.a), *b = angleOf(c.b);
+		if (a && b && a->latitude == b->latitude)
+			stepCount[std::lround(std::abs(longitudeStep(a->longitude, b->longitude)) /
+			                      (2.0 * d) * 100.0)]++;
+	}
+	if (stepCount.empty())
+		return {};
+	const double usual =
+	        std::max_element(stepCount.begin(), stepCount.end(),
+	                         [](const auto &x, const auto &y) { return x.second < y.second; })
+	                ->first /
+	        100.0;
+	const size_t before = set.cases.size();
+	std::erase_if(set.cases, [&](const EvalCase &c) {
+		const RingAngle *a = angleOf(c.a), *b = angleOf(c.b),
+		                *t = angleOf(c.heldOut[0].truth);
+		if (!a || !b || !t || a->latitude != t->latitude || b->latitude != t->latitude)
+			return true;
+		const double s1 = longitudeStep(a->longitude, t->longitude);
+		const double s2 = longitudeStep(t->longitude, b->longitude);
+		const double tolerance = 0.05 * usual * d;
+		return std::abs(s1 - s2) > tolerance ||
+		       std::abs(std::abs(s1) - usual * d) > tolerance;
+	});
+	if (set.cases.size() != before) {
+		char note[256];
+		std::snprintf(note, sizeof(note),
+		              "%zu of %zu held-out views skipped: not halfway between their key "
+		              "views (%s, usual step %.2f degrees)",
+		              before - set.cases.size(), before, anglesFile.filename().c_str(),
+		              usual);
+		set.notes.push_back(note);
+	}
+	return {};
 }
 
 } // namespace
@@ -93,7 +192,7 @@ std::vector<std::string> knownSetNames()
 		 "middlebury2006-1-5", "middlebury2006-0-6" };
 }
 
-std::vector<EvalSet> discoverSets(const fs::path &root)
+core::Result<std::vector<EvalSet>> discoverSets(const fs::path &root, bool unevenViews)
 {
 	std::vector<EvalSet> sets;
 	sets.push_back(tripletSet(root / "middlebury-other", "middlebury-other",
@@ -110,12 +209,17 @@ std::vector<EvalSet> discoverSets(const fs::path &root)
 	sets.push_back(keyframeSet(root / "davis-selfie", "davis-selfie-k3",
 	                           "DAVIS selfie, every 3rd frame kept, 2 rebuilt between",
 	                           "%03d.png", 0, 3));
-	sets.push_back(heldOutViewSet(root / "templering", "templering-1",
-	                              "temple ring, view k from k-1 and k+1", "templeR%04d.png", 1,
-	                              47, 1));
-	sets.push_back(heldOutViewSet(root / "templering", "templering-2",
-	                              "temple ring, view k from k-2 and k+2", "templeR%04d.png", 1,
-	                              47, 2));
+	const fs::path ring = root / "templering";
+	for (int d : { 1, 2 }) {
+		EvalSet set = heldOutViewSet(ring, "templering-" + std::to_string(d),
+		                             "temple ring, view k from k-" + std::to_string(d) +
+		                                     " and k+" + std::to_string(d),
+		                             "templeR%04d.png", 1, 47, d);
+		if (!unevenViews && !set.cases.empty() && fs::exists(ring / "templeR_ang.txt"))
+			if (auto ok = keepEvenlySpaced(set, ring / "templeR_ang.txt", d); !ok)
+				return std::unexpected(ok.error());
+		sets.push_back(std::move(set));
+	}
 	for (int d : { 1, 2, 3 }) {
 		EvalSet set = heldOutViewSet(
 		        root / "middlebury2006-7views",

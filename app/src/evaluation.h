@@ -34,10 +34,15 @@ struct EvalSet {
 	std::string name;
 	std::string description;
 	std::vector<EvalCase> cases;
+	/// What the protocol changed about the set (cases skipped and why).
+	std::vector<std::string> notes;
 };
 
-/// Every set the protocol knows that exists under \p root.
-std::vector<EvalSet> discoverSets(const std::filesystem::path &root);
+/// Every set the protocol knows that exists under \p root. Ring sets keep
+/// only the views halfway between their key views (by the ring's angles
+/// file) unless \p unevenViews; a malformed angles file is an error.
+core::Result<std::vector<EvalSet>> discoverSets(const std::filesystem::path &root,
+                                                bool unevenViews = false);
 
 /// Names of all sets the protocol knows, whether present or not.
 std::vector<std::string> knownSetNames();

@@ -193,3 +193,56 @@ TEST_F(Cli, UniformImagesGiveAZeroField)
 	ASSERT_TRUE(field.has_value());
 	EXPECT_LT(cv::norm(*field, cv::NORM_INF), 1e-3);
 }
+
+/// A ring of eight views with a capture gap and a retake from the other
+/// hemisphere, as the temple ring has: eval rebuilds only the views that
+/// lie halfway between their key views, says how many it skipped, keeps
+/// them all with --uneven-views, and names the line of a bad angles file.
+TEST_F(Cli, EvalKeepsOnlyRingViewsHalfwayBetweenTheirKeys)
+{
+	const fs::path ring = dir_ / "data" / "templering";
+	fs::create_directories(ring);
+	const cv::Mat base = timeslice::test::texturedImage(cv::Size(48, 36), 3);
+	const double longitude[8] = { 0, 10, 20, 30, 40, 90, 100, 100 };
+	std::ofstream angles(ring / "templeR_ang.txt");
+	for (int k = 1; k <= 8; ++k) {
+		char name[32];
+		std::snprintf(name, sizeof(name), "templeR%04d.png", k);
+		cv::imwrite(
+		        (ring / name).string(),
+		        timeslice::test::sampleAlong(
+		                base, timeslice::test::constantField(base.size(), 0.5f * k, 0.0f)));
+		angles << (k == 8 ? "80" : "-80") << ' ' << longitude[k - 1] << ' ' << name << '\n';
+	}
+	angles.close();
+	const std::string common = "eval " + (dir_ / "data").string() +
+	                           " --sets templering-1 --methods blend -q --csv ";
+
+	auto csvCases = [](const std::string &file) {
+		std::ifstream in(file);
+		std::string line, cases;
+		std::getline(in, line); // header
+		while (std::getline(in, line))
+			cases += line.substr(line.find(',') + 1, 15) + " ";
+		return cases;
+	};
+	const CliRun even = runTimeslice(common + path("even.csv"));
+	ASSERT_EQ(even.exitCode, 0) << even.output;
+	EXPECT_EQ(csvCases(path("even.csv")), "templeR0002.png templeR0003.png templeR0004.png ");
+	EXPECT_NE(even.output.find("3 of 6 held-out views skipped"), std::string::npos)
+	        << even.output;
+	EXPECT_NE(even.output.find("usual step 10.00 degrees"), std::string::npos) << even.output;
+
+	const CliRun all = runTimeslice(common + path("all.csv") + " --uneven-views");
+	ASSERT_EQ(all.exitCode, 0) << all.output;
+	EXPECT_EQ(csvCases(path("all.csv")), "templeR0002.png templeR0003.png templeR0004.png "
+	                                     "templeR0005.png templeR0006.png templeR0007.png ");
+	EXPECT_EQ(all.output.find("skipped"), std::string::npos) << all.output;
+
+	std::ofstream(ring / "templeR_ang.txt")
+	        << "-80 0 templeR0001.png\n\n-80 ten templeR0002.png\n";
+	const CliRun bad = runTimeslice(common + path("bad.csv"));
+	EXPECT_NE(bad.exitCode, 0) << bad.output;
+	EXPECT_NE(bad.output.find("templeR_ang.txt:3:"), std::string::npos) << bad.output;
+	EXPECT_FALSE(fs::exists(path("bad.csv")));
+}
