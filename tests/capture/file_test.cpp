@@ -4,6 +4,7 @@
 // The file backend: a clip made here with the ffmpeg CLI (testsrc + a sine
 // tone) is delivered frame by frame with its timestamps, its audio kept;
 // an image folder with timestamps.csv likewise; bad paths are named.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -26,6 +27,15 @@ namespace {
 class FileBackend : public timeslice::test::ScratchDirTest
 {
 protected:
+	void SetUp() override
+	{
+		ScratchDirTest::SetUp();
+		const auto names = timeslice::capture::backendNames();
+		if (std::find(names.begin(), names.end(), "file") == names.end())
+			GTEST_SKIP()
+			        << "this build has no file backend (FFmpeg's libraries not found)";
+	}
+
 	/// A 1 s, 25 fps, 160x120 lossless clip with a 440 Hz tone at 8 kHz, and
 	/// its frames decoded by the ffmpeg CLI as raw BGR; false without ffmpeg.
 	bool makeClip()

@@ -316,6 +316,17 @@ std::uintmax_t folderBytes(const fs::path &dir)
 
 TEST_F(Recorder, Ffv1TakesReadBackBitExactAndAreSmallerThanRaw)
 {
+	if (!timeslice::core::ffv1StorageAvailable()) {
+		// Without FFmpeg a rig asking for FFV1 is refused, naming the codec,
+		// before anything is created.
+		std::string text = timeslice::test::smallVirtualRig(2, "mono8");
+		text.replace(text.find("recording: {"), 12, "recording: { codec: ffv1,");
+		auto refused = parseRig(text, "test.yaml");
+		ASSERT_FALSE(refused);
+		EXPECT_NE(refused.error().message.find("codec 'ffv1'"), std::string::npos)
+		        << refused.error().message;
+		GTEST_SKIP() << "this build has no FFmpeg: no FFV1 frame store";
+	}
 	for (const std::string format : { "bayer_rggb8", "bgr8", "mono8" }) {
 		std::string text = timeslice::test::smallVirtualRig(2, format);
 		text.replace(text.find("size: [64, 48]"), 14, "size: [320, 240]");
@@ -327,14 +338,6 @@ TEST_F(Recorder, Ffv1TakesReadBackBitExactAndAreSmallerThanRaw)
 		const fs::path ffv1Take = dir_ / ("ffv1-" + format);
 		RecorderOptions options;
 		options.maxFramesPerCamera = 12;
-		if (!timeslice::core::ffv1StorageAvailable()) {
-			// Without FFmpeg the rig itself is refused, naming the codec.
-			auto refused = record(ffv1, ffv1Take, options);
-			ASSERT_FALSE(refused);
-			EXPECT_NE(refused.error().message.find("ffv1"), std::string::npos);
-			EXPECT_FALSE(fs::exists(ffv1Take));
-			return;
-		}
 		auto rawSummary = record(raw, rawTake, options);
 		ASSERT_TRUE(rawSummary) << rawSummary.error().message;
 		auto summary = record(ffv1, ffv1Take, options);

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "capture_test_support.h"
+#include "timeslice/core/take.h"
 
 namespace fs = std::filesystem;
 using namespace timeslice::capture;
@@ -37,10 +38,16 @@ TEST(Rig, EveryExampleLoads)
 		if (entry.path().extension() != ".yaml")
 			continue;
 		auto rig = loadRig(entry.path());
-		// Rigs for backends this build lacks fail only for that reason.
+		// Rigs for backends or codecs this build lacks fail only for that
+		// reason.
 		if (!rig) {
-			EXPECT_NE(rig.error().message.find("unknown backend"), std::string::npos)
-			        << rig.error().message;
+			const std::string &message = rig.error().message;
+			const bool missingCodec =
+			        !timeslice::core::ffv1StorageAvailable() &&
+			        message.find("codec 'ffv1' needs") != std::string::npos;
+			EXPECT_TRUE(message.find("unknown backend") != std::string::npos ||
+			            missingCodec)
+			        << message;
 			continue;
 		}
 		EXPECT_FALSE(rig->cameras.empty()) << entry.path();

@@ -78,9 +78,11 @@ struct SolverOptions {
 	float fusionConsistencyWeight = 4.0f;
 	float fusionConsistencyCap = 10.0f;
 	/// Dense flow takes part only if at least this fraction of its pixels
-	/// is consistent both ways: below it, dense flow has broken (wide
-	/// baselines) and its per-pixel wins are coincidences of colour.
-	float fusionMinConsistentFraction = 0.1f;
+	/// is consistent both ways (0 = always). Off by default: the per-pixel
+	/// cost already charges inconsistent dense flow, and on the temple
+	/// ring at k+-2, where DIS is consistent on under a tenth of the
+	/// pixels, fusing anyway measured 20.84 dB against 20.52.
+	float fusionMinConsistentFraction = 0.0f;
 	/// Hybrid: variational refinement (OpenCV VariationalRefinement).
 	int refinementIterations = 5;
 	float refinementAlpha = 20.0f;
