@@ -130,8 +130,8 @@ double longitudeStep(double a, double b)
 
 /// Keeps the cases of a ring set whose truth lies halfway between its key
 /// views: all three at one latitude, and both longitude steps \p d times
-/// the ring's usual step (the most common step between numbered
-/// neighbours). A capture ring with gaps (the gantry skipped positions, or
+/// the ring's usual step (the most common one over the set's key-view
+/// pairs). A capture ring with gaps (the gantry skipped positions, or
 /// a view was retaken from the other hemisphere) otherwise puts views tens
 /// of degrees apart, or not between their neighbours at all, into a test of
 /// interpolation at t = 0.5.

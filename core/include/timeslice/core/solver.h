@@ -79,9 +79,9 @@ struct SolverOptions {
 	float fusionConsistencyCap = 10.0f;
 	/// Dense flow takes part only if at least this fraction of its pixels
 	/// is consistent both ways (0 = always). Off by default: the per-pixel
-	/// cost already charges inconsistent dense flow, and on the temple
-	/// ring at k+-2, where DIS is consistent on under a tenth of the
-	/// pixels, fusing anyway measured 20.84 dB against 20.52.
+	/// cost already charges inconsistent dense flow. The gate at 0.1 left
+	/// DIS out on some temple-ring views at k+-2, which then measured
+	/// 20.52 dB against 20.84 with fusion; no other set changed.
 	float fusionMinConsistentFraction = 0.0f;
 	/// Hybrid: variational refinement (OpenCV VariationalRefinement).
 	int refinementIterations = 5;
