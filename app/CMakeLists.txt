@@ -2,6 +2,9 @@
 # Copyright (C) 2026 The Timeslice authors
 file(GLOB TS_APP_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER TS_APP_SRCS EXCLUDE REGEX "/view_main\\.cpp$")
+if(NOT TS_HAVE_AVFILTER)
+  list(FILTER TS_APP_SRCS EXCLUDE REGEX "/minterpolate_peer\\.cpp$")
+endif()
 timeslice_add_executable(timeslice
   SRCS ${TS_APP_SRCS}
   LINK_LIBS timeslice_core timeslice_effects timeslice_capture CLI11::CLI11 Threads::Threads)
@@ -10,6 +13,10 @@ target_include_directories(timeslice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 if(TS_HAVE_FFMPEG)
   target_link_libraries(timeslice PRIVATE PkgConfig::TS_FFMPEG)
   target_compile_definitions(timeslice PRIVATE TS_HAVE_FFMPEG=1)
+endif()
+if(TS_HAVE_AVFILTER)
+  target_link_libraries(timeslice PRIVATE PkgConfig::TS_AVFILTER)
+  target_compile_definitions(timeslice PRIVATE TS_HAVE_AVFILTER=1)
 endif()
 
 # timeslice-view: the real-time GLFW viewer (needs an X server; tests run it

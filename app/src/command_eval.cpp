@@ -99,10 +99,21 @@ int runEval(const EvalArgs &args)
 				truths.push_back(std::move(*truth));
 			}
 			for (auto &method : methods) {
+				// Seconds per pair: solving it and rendering its held-out
+				// frames, so peers that do their work at render time (blend,
+				// minterpolate) are timed like the solvers.
 				const auto start = std::chrono::steady_clock::now();
 				if (auto ok = method->prepare(pair->first, pair->second); !ok)
 					return fail(c.a.string() + ": " + method->name() + ": " +
 					            ok.error().message);
+				std::vector<cv::Mat> outs;
+				for (const HeldOut &h : c.heldOut) {
+					auto out = method->render(h.t);
+					if (!out)
+						return fail(c.a.string() + ": " + method->name() +
+						            ": " + out.error().message);
+					outs.push_back(std::move(*out));
+				}
 				const double seconds =
 				        std::chrono::duration<double>(
 				                std::chrono::steady_clock::now() - start)
@@ -111,13 +122,9 @@ int runEval(const EvalArgs &args)
 				s.seconds += seconds;
 				s.pairs++;
 				for (size_t h = 0; h < c.heldOut.size(); ++h) {
-					auto out = method->render(c.heldOut[h].t);
-					if (!out)
-						return fail(c.a.string() + ": " + method->name() +
-						            ": " + out.error().message);
 					const double p =
-					        std::min(core::psnr(*out, truths[h]), 100.0);
-					const double q = core::ssim(*out, truths[h]);
+					        std::min(core::psnr(outs[h], truths[h]), 100.0);
+					const double q = core::ssim(outs[h], truths[h]);
 					s.psnr += p;
 					s.ssim += q;
 					s.images++;
@@ -134,14 +141,14 @@ int runEval(const EvalArgs &args)
 		}
 	}
 
-	std::printf("%-20s %6s  %-11s %9s %7s %9s\n", "set", "images", "method", "PSNR dB", "SSIM",
+	std::printf("%-20s %6s  %-12s %9s %7s %9s\n", "set", "images", "method", "PSNR dB", "SSIM",
 	            "s/pair");
 	for (const EvalSet &set : sets)
 		for (const auto &method : methods) {
 			const Score &s = scores[set.name][method->name()];
 			if (!s.images)
 				continue;
-			std::printf("%-20s %6d  %-11s %9.2f %7.4f %9.3f\n", set.name.c_str(),
+			std::printf("%-20s %6d  %-12s %9.2f %7.4f %9.3f\n", set.name.c_str(),
 			            s.images, method->name().c_str(), s.psnr / s.images,
 			            s.ssim / s.images, s.seconds / s.pairs);
 		}
@@ -170,7 +177,9 @@ Command addEvalCommand(CLI::App &app)
 	CLI::App *cmd = app.add_subcommand(
 	        "eval", "Run the evaluation protocol: rebuild held-out frames and views of the "
 	                "data sets, print mean PSNR (RGB) and SSIM (luma, Gaussian 11, sigma 1.5) "
-	                "per set and method, peers (blend, DIS, Farneback) from the same run.\n"
+	                "per set and method, peers (blend, DIS, Farneback, FFmpeg minterpolate "
+	                "where built) "
+	                "from the same run.\n"
 	                "Sets: " +
 	                        join(knownSetNames()));
 	cmd->add_option("DATA", args->data,

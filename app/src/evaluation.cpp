@@ -13,6 +13,9 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "cli_common.h"
+#if TS_HAVE_AVFILTER
+#include "minterpolate_peer.h"
+#endif
 #include "timeslice/core/solver.h"
 #include "timeslice/effects/cpu_renderer.h"
 
@@ -362,7 +365,11 @@ private:
 
 std::vector<std::string> knownMethodNames()
 {
+#if TS_HAVE_AVFILTER
+	return { "blend", "dis", "farneback", "minterpolate", "perceptual", "hybrid", "flow" };
+#else
 	return { "blend", "dis", "farneback", "perceptual", "hybrid", "flow" };
+#endif
 }
 
 core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
@@ -374,12 +381,23 @@ core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
 		return std::make_unique<FlowPeer>(FlowPeer::Kind::Dis);
 	if (name == "farneback")
 		return std::make_unique<FlowPeer>(FlowPeer::Kind::Farneback);
+#if TS_HAVE_AVFILTER
+	if (name == "minterpolate")
+		return makeMinterpolatePeer();
+#endif
 	auto preset = core::parsePreset(name);
-	if (!preset)
-		return core::makeError(
-		        core::ErrorCode::InvalidArgument,
-		        "unknown method '" + name +
-		                "' (choose blend, dis, farneback, perceptual, hybrid, flow)");
+	if (!preset) {
+		std::string known;
+		for (const std::string &m : knownMethodNames())
+			known += (known.empty() ? "" : ", ") + m;
+		return core::makeError(core::ErrorCode::InvalidArgument,
+		                       "unknown method '" + name + "' (choose " + known +
+		                               (name == "minterpolate"
+		                                        ? "; minterpolate needs a build with "
+		                                          "FFmpeg's libavfilter"
+		                                        : "") +
+		                               ")");
+	}
 	auto options = solverOptions(name, set);
 	if (!options)
 		return std::unexpected(options.error());

@@ -59,7 +59,8 @@ public:
 	virtual core::Result<cv::Mat> render(double t) = 0;
 };
 
-/// Builds a method by name: blend, dis, farneback, perceptual, hybrid, flow.
+/// Builds a method by name: blend, dis, farneback, minterpolate (with
+/// libavfilter), perceptual, hybrid, flow.
 /// \p set holds name=value solver options applied to the solver presets.
 core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
                                                  const std::vector<std::string> &set = {});

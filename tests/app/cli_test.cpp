@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -245,4 +247,69 @@ TEST_F(Cli, EvalKeepsOnlyRingViewsHalfwayBetweenTheirKeys)
 	EXPECT_NE(bad.exitCode, 0) << bad.output;
 	EXPECT_NE(bad.output.find("templeR_ang.txt:3:"), std::string::npos) << bad.output;
 	EXPECT_FALSE(fs::exists(path("bad.csv")));
+}
+
+/// The minterpolate peer runs FFmpeg's filter in-process: it rebuilds the
+/// midpoint of a textured image moving by (2, 1) pixels far better than a
+/// blend, and the held-out frames at 1/3 and 2/3 (from one run) each at
+/// their own position.
+TEST_F(Cli, EvalRunsTheMinterpolatePeer)
+{
+	const fs::path triplet = dir_ / "data" / "middlebury-other" / "moving";
+	const fs::path selfie = dir_ / "data" / "davis-selfie";
+	fs::create_directories(triplet);
+	fs::create_directories(selfie);
+	const cv::Mat base = timeslice::test::texturedImage(cv::Size(256, 192), 11);
+	auto shifted = [&](float k) {
+		return timeslice::test::sampleAlong(
+		        base, timeslice::test::constantField(base.size(), 2.0f * k, 1.0f * k));
+	};
+	cv::imwrite((triplet / "frame10.png").string(), shifted(0.0f));
+	cv::imwrite((triplet / "frame11.png").string(), shifted(1.0f));
+	cv::imwrite((triplet / "frame10i11.png").string(), shifted(0.5f));
+	for (int k = 0; k <= 3; ++k) {
+		char name[16];
+		std::snprintf(name, sizeof(name), "%03d.png", k);
+		cv::imwrite((selfie / name).string(), shifted(k / 3.0f));
+	}
+
+	if (runTimeslice("eval --help").output.find("farneback, minterpolate") ==
+	    std::string::npos) {
+		const CliRun refused = runTimeslice("eval " + (dir_ / "data").string() +
+		                                    " --methods minterpolate");
+		EXPECT_NE(refused.exitCode, 0);
+		EXPECT_NE(refused.output.find("libavfilter"), std::string::npos) << refused.output;
+		GTEST_SKIP() << "this build has no FFmpeg libavfilter";
+	}
+	const std::string csv = path("scores.csv");
+	const CliRun run = runTimeslice("eval " + (dir_ / "data").string() +
+	                                " --sets middlebury-other,davis-selfie-k3"
+	                                " --methods blend,minterpolate -q --csv " +
+	                                csv);
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	std::ifstream in(csv);
+	std::string line;
+	std::getline(in, line);
+	std::map<std::string, double> psnr; // "set t method" -> dB
+	while (std::getline(in, line)) {
+		std::stringstream fields(line);
+		std::string set, name, t, method, value;
+		std::getline(fields, set, ',');
+		std::getline(fields, name, ',');
+		std::getline(fields, t, ',');
+		std::getline(fields, method, ',');
+		std::getline(fields, value, ',');
+		psnr[set + " " + t + " " + method] = std::stod(value);
+	}
+	ASSERT_EQ(psnr.size(), 6u) << run.output;
+	// A whole (2, 1) step between the pair: far better than a blend. A
+	// third of it is sub-pixel, where a blend is already close, but a
+	// frame from the wrong position (1/3 and 2/3 swapped) would fall
+	// several dB below the blend.
+	EXPECT_GT(psnr["middlebury-other 0.5 minterpolate"],
+	          psnr["middlebury-other 0.5 blend"] + 6.0);
+	for (const char *key : { "davis-selfie-k3 0.333333", "davis-selfie-k3 0.666667" }) {
+		const std::string k = key;
+		EXPECT_GT(psnr[k + " minterpolate"], psnr[k + " blend"] + 0.2) << k;
+	}
 }
