@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <string>
@@ -47,46 +48,33 @@ using FramePtr = std::unique_ptr<AVFrame, FrameDeleter>;
 /// The positions minterpolate can make: t = i / n for n up to this.
 constexpr int kMaxDenominator = 12;
 
-/// minterpolate takes planar YUV only. The BGR image goes in losslessly
-/// as YUV 4:4:4 planes holding G, B and R: motion is estimated on plane 0
-/// (green, the channel closest to luma) and the same motion compensates
-/// all three planes, so no colour conversion rounds the result.
-constexpr int kPlaneChannel[3] = { 1, 0, 2 };
-
+/// A BGR image as a packed BGR24 frame. minterpolate takes planar YUV only:
+/// the graph converts to and from it as FFmpeg's command line does (the
+/// format negotiation inserts the same scale filters), so the peer sees the
+/// images exactly as `ffmpeg -i frame%d.png -vf minterpolate=...` would.
 FramePtr toFrame(const cv::Mat &bgr, int64_t pts)
 {
 	FramePtr f(av_frame_alloc());
 	if (!f)
 		return nullptr;
-	f->format = AV_PIX_FMT_YUV444P;
+	f->format = AV_PIX_FMT_BGR24;
 	f->width = bgr.cols;
 	f->height = bgr.rows;
 	f->pts = pts;
-	f->color_range = AVCOL_RANGE_JPEG;
 	if (av_frame_get_buffer(f.get(), 0) < 0)
 		return nullptr;
-	for (int y = 0; y < bgr.rows; ++y) {
-		const cv::Vec3b *row = bgr.ptr<cv::Vec3b>(y);
-		for (int p = 0; p < 3; ++p) {
-			uint8_t *out = f->data[p] + static_cast<ptrdiff_t>(y) * f->linesize[p];
-			for (int x = 0; x < bgr.cols; ++x)
-				out[x] = row[x][kPlaneChannel[p]];
-		}
-	}
+	for (int y = 0; y < bgr.rows; ++y)
+		std::memcpy(f->data[0] + static_cast<ptrdiff_t>(y) * f->linesize[0], bgr.ptr(y),
+		            static_cast<size_t>(bgr.cols) * 3);
 	return f;
 }
 
 cv::Mat fromFrame(const AVFrame &f)
 {
 	cv::Mat bgr(f.height, f.width, CV_8UC3);
-	for (int y = 0; y < f.height; ++y) {
-		cv::Vec3b *row = bgr.ptr<cv::Vec3b>(y);
-		for (int p = 0; p < 3; ++p) {
-			const uint8_t *in = f.data[p] + static_cast<ptrdiff_t>(y) * f.linesize[p];
-			for (int x = 0; x < f.width; ++x)
-				row[x][kPlaneChannel[p]] = in[x];
-		}
-	}
+	for (int y = 0; y < f.height; ++y)
+		std::memcpy(bgr.ptr(y), f.data[0] + static_cast<ptrdiff_t>(y) * f.linesize[0],
+		            static_cast<size_t>(f.width) * 3);
 	return bgr;
 }
 
@@ -138,7 +126,7 @@ private:
 		std::snprintf(args, sizeof(args),
 		              "video_size=%dx%d:pix_fmt=%d:time_base=1/1:frame_rate=1/1:"
 		              "pixel_aspect=1/1",
-		              a_.cols, a_.rows, static_cast<int>(AV_PIX_FMT_YUV444P));
+		              a_.cols, a_.rows, static_cast<int>(AV_PIX_FMT_BGR24));
 		AVFilterContext *source = nullptr, *sink = nullptr;
 		if (int r = avfilter_graph_create_filter(&source, avfilter_get_by_name("buffer"),
 		                                         "in", args, nullptr, graph.get());
@@ -148,7 +136,7 @@ private:
 		                                         "out", nullptr, nullptr, graph.get());
 		    r < 0)
 			return avError("buffer sink", r);
-		const enum AVPixelFormat formats[] = { AV_PIX_FMT_YUV444P, AV_PIX_FMT_NONE };
+		const enum AVPixelFormat formats[] = { AV_PIX_FMT_BGR24, AV_PIX_FMT_NONE };
 		if (int r = av_opt_set_int_list(sink, "pix_fmts", formats, AV_PIX_FMT_NONE,
 		                                AV_OPT_SEARCH_CHILDREN);
 		    r < 0)
