@@ -29,12 +29,6 @@ namespace {
 
 constexpr const char *kFakeTool = "/usr/bin/arv-fake-gv-camera-0.8";
 
-bool hasAravis()
-{
-	const auto names = backendNames();
-	return std::find(names.begin(), names.end(), "aravis") != names.end();
-}
-
 /// arv-fake-gv-camera-0.8 on 127.0.0.1, stopped (SIGKILL) when destroyed.
 class FakeGigECamera
 {
@@ -98,7 +92,7 @@ protected:
 	void SetUp() override
 	{
 		ScratchDirTest::SetUp();
-		if (!hasAravis())
+		if (!timeslice::test::hasBackend("aravis"))
 			GTEST_SKIP() << "this build has no aravis backend (aravis-0.8 not found)";
 	}
 

@@ -5,11 +5,22 @@
 // virtual rigs written on the fly.
 #pragma once
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "timeslice/capture/source.h"
+
 namespace timeslice::test {
+
+/// Whether this build has the capture backend \p name (each is built only
+/// where its library was found).
+inline bool hasBackend(const std::string &name)
+{
+	const auto names = capture::backendNames();
+	return std::find(names.begin(), names.end(), name) != names.end();
+}
 
 /// The repository's rigs/ folder (found from this file's location).
 inline std::filesystem::path rigsDir()

@@ -4,7 +4,6 @@
 // The file backend: a clip made here with the ffmpeg CLI (testsrc + a sine
 // tone) is delivered frame by frame with its timestamps, its audio kept;
 // an image folder with timestamps.csv likewise; bad paths are named.
-#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -30,8 +29,7 @@ protected:
 	void SetUp() override
 	{
 		ScratchDirTest::SetUp();
-		const auto names = timeslice::capture::backendNames();
-		if (std::find(names.begin(), names.end(), "file") == names.end())
+		if (!timeslice::test::hasBackend("file"))
 			GTEST_SKIP()
 			        << "this build has no file backend (FFmpeg's libraries not found)";
 	}
