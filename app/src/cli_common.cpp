@@ -133,4 +133,12 @@ int fail(const std::string &message)
 	return 1;
 }
 
+std::string join(const std::vector<std::string> &items)
+{
+	std::string out;
+	for (const std::string &item : items)
+		out += (out.empty() ? "" : ", ") + item;
+	return out;
+}
+
 } // namespace timeslice::app

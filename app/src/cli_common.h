@@ -61,6 +61,9 @@ core::Result<SolvedPair> solvePair(const std::filesystem::path &a, const std::fi
 /// A progress callback printing "stage ... NN%" on stderr (nothing when quiet).
 core::ProgressCallback stderrProgress(bool quiet, std::string prefix = {});
 
+/// The items separated by ", " (for help texts and error messages).
+std::string join(const std::vector<std::string> &items);
+
 /// Prints "timeslice: error: message" on stderr and returns exit code 1.
 int fail(const core::Error &error);
 int fail(const std::string &message);

@@ -158,14 +158,6 @@ int runEval(const EvalArgs &args)
 	return 0;
 }
 
-std::string join(const std::vector<std::string> &v)
-{
-	std::string out;
-	for (const auto &s : v)
-		out += (out.empty() ? "" : ", ") + s;
-	return out;
-}
-
 } // namespace
 
 Command addEvalCommand(CLI::App &app)

@@ -387,16 +387,13 @@ core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
 #endif
 	auto preset = core::parsePreset(name);
 	if (!preset) {
-		std::string known;
-		for (const std::string &m : knownMethodNames())
-			known += (known.empty() ? "" : ", ") + m;
-		return core::makeError(core::ErrorCode::InvalidArgument,
-		                       "unknown method '" + name + "' (choose " + known +
-		                               (name == "minterpolate"
-		                                        ? "; minterpolate needs a build with "
+		return core::makeError(
+		        core::ErrorCode::InvalidArgument,
+		        "unknown method '" + name + "' (choose " + join(knownMethodNames()) +
+		                (name == "minterpolate" ? "; minterpolate needs a build with "
 		                                          "FFmpeg's libavfilter"
 		                                        : "") +
-		                               ")");
+		                ")");
 	}
 	auto options = solverOptions(name, set);
 	if (!options)
