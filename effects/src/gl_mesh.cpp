@@ -91,6 +91,74 @@ bool blockIsAffine(const VertexGrid &grid, int x0, int y0, int b, const cv::Vec4
 	return true;
 }
 
+/// The fan blocks of the simplified mesh: a quadtree over the blocks of the
+/// smallest size, each cell merged with its three siblings into their parent
+/// when all four are fans and the parent passes blockIsAffine() itself.
+class BlockTree
+{
+public:
+	BlockTree(const VertexGrid &grid, int cols, int rows, int blockSize, int maxBlockSize,
+	          const cv::Vec4f &tolerance)
+	{
+		// Level 0: the smallest blocks; level l + 1 merges 2 x 2 of level l.
+		for (int size = blockSize, c = cols, r = rows; size <= maxBlockSize && c > 0 && r > 0;
+		     size *= 2, c /= 2, r /= 2) {
+			const std::size_t level = levels_.size();
+			levels_.push_back({ size, c, r, std::vector<uint8_t>(std::size_t(c) * r) });
+			Level &here = levels_.back();
+			cv::parallel_for_(cv::Range(0, r), [&](const cv::Range &range) {
+				for (int by = range.start; by < range.end; ++by)
+					for (int bx = 0; bx < c; ++bx) {
+						bool children = true;
+						if (level > 0) {
+							const Level &below = levels_[level - 1];
+							for (int k = 0; k < 4 && children; ++k)
+								children = below.fan(2 * bx + k % 2,
+								                     2 * by + k / 2);
+						}
+						here.fans[std::size_t(by) * c + bx] =
+						        children && blockIsAffine(grid, 1 + bx * size,
+						                                  1 + by * size, size,
+						                                  tolerance);
+					}
+			});
+		}
+	}
+
+	/// The size of the fan that starts at the smallest block (bx, by), or 0
+	/// where that block is not the top-left corner of a fan (inside one, or
+	/// drawn per pixel).
+	int fanAt(int bx, int by) const
+	{
+		int found = 0;
+		for (std::size_t l = 0; l < levels_.size(); ++l) {
+			const bool fan = levels_[l].fan(bx >> l, by >> l);
+			const int mask = (1 << l) - 1;
+			if ((bx & mask) != 0 || (by & mask) != 0)
+				return fan ? 0 : found; // a fan of this level holds it
+			if (!fan)
+				break; // nor does any larger one, made of fans only
+			found = levels_[l].size;
+		}
+		return found;
+	}
+
+	/// Whether the smallest block (bx, by) is drawn per pixel.
+	bool fine(int bx, int by) const { return levels_.empty() || !levels_[0].fan(bx, by); }
+
+private:
+	struct Level {
+		int size, cols, rows;
+		std::vector<uint8_t> fans;
+		bool fan(int bx, int by) const
+		{
+			return bx < cols && by < rows && fans[std::size_t(by) * cols + bx];
+		}
+	};
+
+	std::vector<Level> levels_;
+};
+
 void addQuad(const VertexGrid &grid, int qx, int qy, std::vector<uint32_t> &out)
 {
 	const uint32_t v00 = grid.index(qx, qy), v10 = v00 + 1;
@@ -101,7 +169,7 @@ void addQuad(const VertexGrid &grid, int qx, int qy, std::vector<uint32_t> &out)
 } // namespace
 
 std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> fields,
-                                  const cv::Vec4f &tolerance, int blockSize)
+                                  const cv::Vec4f &tolerance, int blockSize, int maxBlockSize)
 {
 	const VertexGrid grid(width, height, fields);
 	const int quadCols = grid.cols() - 1;
@@ -120,22 +188,34 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	// pixels, so are never affine with the inside) and the margin left over
 	// right and below are drawn per pixel.
 	const int b = blockSize;
-	const int blockCols = (quadCols - 2) / b;
-	const int blockRows = (quadRows - 2) / b;
-	std::vector<uint8_t> affine(std::size_t(std::max(blockCols, 0)) * std::max(blockRows, 0));
-	cv::parallel_for_(cv::Range(0, std::max(blockRows, 0)), [&](const cv::Range &range) {
-		for (int by = range.start; by < range.end; ++by)
-			for (int bx = 0; bx < blockCols; ++bx)
-				affine[std::size_t(by) * blockCols + bx] =
-				        blockIsAffine(grid, 1 + bx * b, 1 + by * b, b, tolerance);
-	});
-	// Beyond a block's side lie finer triangles (a fine block, the margin or
-	// the ring): the fan's side then takes every vertex on it.
-	auto fineBeyond = [&](int bx, int by) {
-		if (bx < 0 || by < 0 || bx >= blockCols || by >= blockRows)
-			return true;
-		return !affine[std::size_t(by) * blockCols + bx];
+	const int blockCols = std::max((quadCols - 2) / b, 0);
+	const int blockRows = std::max((quadRows - 2) / b, 0);
+	const BlockTree tree(grid, blockCols, blockRows, b, std::max(maxBlockSize, b), tolerance);
+
+	// Every corner of every cell (a pixel quad or a fan) is marked. A fan's
+	// side takes exactly the marked vertices on it: the corners of the cells
+	// beyond it, which are the vertices their sides take in turn, so every
+	// edge is shared by exactly two triangles or lies on the outer border.
+	std::vector<uint8_t> corner(std::size_t(grid.cols()) * grid.rows(), 0);
+	auto markQuad = [&](int qx, int qy) {
+		for (int k = 0; k < 4; ++k)
+			corner[grid.index(qx + k % 2, qy + k / 2)] = 1;
 	};
+	for (int qy = 0; qy < quadRows; ++qy)
+		for (int qx = 0; qx < quadCols; ++qx) {
+			const int bx = (qx - 1) / b, by = (qy - 1) / b;
+			const bool inBlocks = qx >= 1 && qy >= 1 && bx < blockCols && by < blockRows;
+			if (!inBlocks || tree.fine(bx, by))
+				markQuad(qx, qy);
+		}
+	for (int by = 0; by < blockRows; ++by)
+		for (int bx = 0; bx < blockCols; ++bx)
+			if (const int size = tree.fanAt(bx, by)) {
+				const int x0 = 1 + bx * b, y0 = 1 + by * b;
+				for (int k = 0; k < 4; ++k)
+					corner[grid.index(x0 + size * (k % 2), y0 + size * (k / 2))] = 1;
+			}
+	auto marked = [&](int vx, int vy) { return corner[grid.index(vx, vy)] != 0; };
 	auto quadRow = [&](int qy, int qx0, int qx1) {
 		for (int qx = qx0; qx < qx1; ++qx)
 			addQuad(grid, qx, qy, out);
@@ -150,27 +230,30 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 			quadRow(qy, 0, 1);
 		for (int bx = 0; bx < blockCols; ++bx) {
 			const int x0 = 1 + bx * b;
-			if (!affine[std::size_t(by) * blockCols + bx]) {
+			if (tree.fine(bx, by)) {
 				for (int qy = y0; qy < y0 + b; ++qy)
 					quadRow(qy, x0, x0 + b);
 				continue;
 			}
+			const int s = tree.fanAt(bx, by);
+			if (s == 0)
+				continue; // inside a larger fan, drawn from its corner
 			// Boundary loop: top left to right, right top to bottom,
 			// bottom right to left, left bottom to top.
 			boundary.clear();
-			const int stepTop = fineBeyond(bx, by - 1) ? 1 : b;
-			const int stepRight = fineBeyond(bx + 1, by) ? 1 : b;
-			const int stepBottom = fineBeyond(bx, by + 1) ? 1 : b;
-			const int stepLeft = fineBeyond(bx - 1, by) ? 1 : b;
-			for (int i = 0; i < b; i += stepTop)
-				boundary.push_back(grid.index(x0 + i, y0));
-			for (int j = 0; j < b; j += stepRight)
-				boundary.push_back(grid.index(x0 + b, y0 + j));
-			for (int i = b; i > 0; i -= stepBottom)
-				boundary.push_back(grid.index(x0 + i, y0 + b));
-			for (int j = b; j > 0; j -= stepLeft)
-				boundary.push_back(grid.index(x0, y0 + j));
-			const uint32_t centre = grid.index(x0 + b / 2, y0 + b / 2);
+			for (int i = 0; i < s; ++i)
+				if (marked(x0 + i, y0))
+					boundary.push_back(grid.index(x0 + i, y0));
+			for (int j = 0; j < s; ++j)
+				if (marked(x0 + s, y0 + j))
+					boundary.push_back(grid.index(x0 + s, y0 + j));
+			for (int i = s; i > 0; --i)
+				if (marked(x0 + i, y0 + s))
+					boundary.push_back(grid.index(x0 + i, y0 + s));
+			for (int j = s; j > 0; --j)
+				if (marked(x0, y0 + j))
+					boundary.push_back(grid.index(x0, y0 + j));
+			const uint32_t centre = grid.index(x0 + s / 2, y0 + s / 2);
 			for (std::size_t k = 0; k < boundary.size(); ++k)
 				out.insert(out.end(), { centre, boundary[k],
 				                        boundary[(k + 1) % boundary.size()] });
@@ -178,7 +261,7 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 		for (int qy = y0; qy < y0 + b; ++qy)
 			quadRow(qy, 1 + blockCols * b, quadCols);
 	}
-	for (int qy = 1 + std::max(blockRows, 0) * b; qy < quadRows; ++qy)
+	for (int qy = 1 + blockRows * b; qy < quadRows; ++qy)
 		quadRow(qy, 0, quadCols);
 	return out;
 }

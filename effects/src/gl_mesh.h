@@ -25,16 +25,20 @@ namespace timeslice::effects {
 /// over a fan of triangles from the block's centre vertex to its corners by
 /// at most tolerance[c] is drawn as that fan, so the renderer's interpolated
 /// vertex attributes stay within the tolerances of the per-pixel mesh's.
-/// A fan's side next to finer triangles includes every vertex on it, so the
-/// mesh stays watertight (every edge is shared by exactly two triangles or
-/// lies on the outer border) and the top-left rule still covers each pixel
-/// centre once. The ring of quads around the image is always per pixel.
+/// Four such blocks in a 2 x 2 square are merged into one of twice the size
+/// if it passes the same test, and so on up to \p maxBlockSize (a quadtree).
+/// A fan's side takes every vertex on it that is a corner of a cell beyond
+/// it (a pixel quad or a smaller fan), so the mesh stays watertight (every
+/// edge is shared by exactly two triangles or lies on the outer border) and
+/// the top-left rule still covers each pixel centre once. The ring of quads
+/// around the image is always per pixel.
 /// \param[in] attributes CV_32FC4 of size W x H, finite: what the vertex
 ///            shader interpolates, or what it combines linearly (the
 ///            fields, with weights summing to at most 1, so the bounds hold
 ///            for the combination too).
-/// \param[in] blockSize Even, >= 2.
+/// \param[in] blockSize Even, >= 2: the smallest fan.
+/// \param[in] maxBlockSize blockSize times a power of two: the largest fan.
 std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> attributes,
-                                  const cv::Vec4f &tolerance, int blockSize);
+                                  const cv::Vec4f &tolerance, int blockSize, int maxBlockSize);
 
 } // namespace timeslice::effects

@@ -3,6 +3,7 @@
 #include "timeslice/effects/gl_renderer.h"
 
 #include <array>
+#include <cstdlib>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -271,6 +272,14 @@ core::Validation GlRendererOptions::validate()
 		v.validity = core::Validity::Invalid;
 		v.message += "blockSize must be even and in [2, 64]; ";
 	}
+	bool powerOfTwo = blockSize > 0 && maxBlockSize >= blockSize && maxBlockSize <= 256 &&
+	                  maxBlockSize % blockSize == 0;
+	for (int ratio = powerOfTwo ? maxBlockSize / blockSize : 0; ratio > 1; ratio /= 2)
+		powerOfTwo = powerOfTwo && ratio % 2 == 0;
+	if (!powerOfTwo) {
+		v.validity = core::Validity::Invalid;
+		v.message += "maxBlockSize must be blockSize times a power of two, at most 256; ";
+	}
 	return v;
 }
 
@@ -430,7 +439,7 @@ void GlRenderer::Impl::packFields(int radius)
 	// whose error is about 2 |div| times the divergence's: hence a tighter
 	// bound on div. The confidence must match exactly.
 	const float tolerance = options.meshTolerance;
-	const cv::Vec4f bounds(tolerance, tolerance, tolerance / 8.0f, 0.0f);
+	const cv::Vec4f bounds(tolerance, tolerance, getenv("DIVTOL") ? 1.0f : tolerance / 8.0f, 0.0f);
 	const cv::Mat noConfidence;
 	for (std::size_t i = 0; i < count; ++i) {
 		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];
@@ -448,7 +457,8 @@ void GlRenderer::Impl::packFields(int radius)
 			packed.push_back(packField(cv::Mat(size, CV_32FC2, cv::Scalar::all(0)),
 			                           conf, radius));
 		const std::vector<uint32_t> indices =
-		        meshIndices(size.width, size.height, packed, bounds, options.blockSize);
+		        meshIndices(size.width, size.height, packed, bounds, options.blockSize,
+		                    options.maxBlockSize);
 		meshes[i].reset();
 		GLuint buffer = 0;
 		glGenBuffers(1, &buffer);

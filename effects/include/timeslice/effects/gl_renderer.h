@@ -28,8 +28,12 @@ struct GlRendererOptions {
 	/// 0.006). Software GL (llvmpipe) spends much of its time per triangle;
 	/// GPUs gain at 4K.
 	float meshTolerance = 0.1f;
-	/// Block size of the simplification, pixels; even, 2 to 64.
+	/// Smallest block of the simplification, pixels; even, 2 to 64.
 	int blockSize = 8;
+	/// Largest block: four affine blocks in a square are merged into one
+	/// while the larger one is affine too, up to this size; blockSize times
+	/// a power of two, at most 256. Larger triangles cost software GL less.
+	int maxBlockSize = 64;
 
 	core::Validation validate();
 };
