@@ -249,7 +249,7 @@ int main(int argc, char **argv)
 				        (2.0 * n * (size.width + 1) * (size.height + 1));
 				row.drawMs = timeIt(
 				        [&] {
-					        (void)(*gl)->draw(weights);
+					        { effects::RenderOptions ro; ro.feather = !getenv("NOFEATHER"); (void)(*gl)->draw(weights, ro); }
 					        (*gl)->finish();
 				        },
 				        seconds);

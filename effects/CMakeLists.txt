@@ -4,7 +4,7 @@ file(GLOB TS_EFFECTS_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cp
 
 # The GL renderer's shaders are embedded into the library; a missing file is
 # reported here, at configure time, and again by the build step.
-set(TS_SHADERS fullscreen.vert mesh.vert mesh.frag accumulate.frag resolve.frag
+set(TS_SHADERS fullscreen.vert mesh.vert mesh.frag compose.frag
                feather.frag)
 set(shader_paths "")
 foreach(name IN LISTS TS_SHADERS)

@@ -2,13 +2,14 @@
 // Copyright (C) 2026 The Timeslice authors
 //
 // Feathering (seed paper 5.3): where a mark (a motion discontinuity found by
-// accumulate.frag) lies in the 3x3 neighbourhood, the resolved colour is
+// compose.frag) lies in the 3x3 neighbourhood, the blended colour is
 // replaced by its 3x3 binomial low-pass (indices clamped to the image); all
 // other pixels pass unchanged. Rounds to 8 bits (ties to even).
 #version 330 core
 
-uniform sampler2D colour; // resolve.frag's float output
-uniform sampler2DRect marks; // R8, GL_LINEAR, clamped to the edge: texel coordinates
+// compose.frag's output: rgb / 255, a = mark (RGBA16, GL_LINEAR, clamped to
+// the edge).
+uniform sampler2D colour;
 
 layout(location = 0) out vec4 result;
 
@@ -17,13 +18,14 @@ void main()
 	ivec2 size = textureSize(colour, 0);
 	ivec2 p = ivec2(gl_FragCoord.xy);
 	// Four bilinear samples at the corners of pixel p (integer texel
-	// coordinates, so the weights are exactly 1/2 x 1/2) each average a 2x2
+	// corners, so the weights are 1/2 x 1/2) each average the marks of a 2x2
 	// block: together they cover the 3x3 neighbourhood (clamped to the
 	// image) and are non-zero iff a mark is in it.
-	vec2 corner = vec2(p);
-	float marked = texture(marks, corner).x + texture(marks, corner + vec2(1.0, 0.0)).x +
-	               texture(marks, corner + vec2(0.0, 1.0)).x +
-	               texture(marks, corner + vec2(1.0, 1.0)).x;
+	vec2 texel = 1.0 / vec2(size);
+	vec2 corner = vec2(p) * texel;
+	float marked = texture(colour, corner).a + texture(colour, corner + vec2(texel.x, 0.0)).a +
+	               texture(colour, corner + vec2(0.0, texel.y)).a +
+	               texture(colour, corner + texel).a;
 	vec3 c;
 	if (marked > 0.0) {
 		int xm = max(p.x - 1, 0), xp = min(p.x + 1, size.x - 1);
@@ -40,5 +42,5 @@ void main()
 	} else {
 		c = texelFetch(colour, p, 0).rgb;
 	}
-	result = vec4(roundEven(clamp(c, 0.0, 255.0)) * (1.0 / 255.0), 1.0);
+	result = vec4(roundEven(clamp(255.0 * c, 0.0, 255.0)) * (1.0 / 255.0), 1.0);
 }

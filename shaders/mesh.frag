@@ -13,8 +13,8 @@ noperspective in vec2 sourcePoint;
 noperspective in float connectedness;
 noperspective in vec2 motion;
 
-layout(location = 0) out vec4 colour; // rgb 0..255, a = connectedness
-layout(location = 1) out vec4 warped; // xy = warped motion, z = 1 (covered)
+layout(location = 0) out vec4 colour; // rgb / 255 (RGBA16), a = connectedness
+layout(location = 1) out vec2 warped; // the warped motion (RG32F; covered)
 
 void main()
 {
@@ -29,6 +29,6 @@ void main()
 	vec3 i11 = vec3(texelFetch(image, p1, 0).rgb);
 	vec3 top = (1.0 - f.x) * i00 + f.x * i10;
 	vec3 bottom = (1.0 - f.x) * i01 + f.x * i11;
-	colour = vec4((1.0 - f.y) * top + f.y * bottom, connectedness);
-	warped = vec4(motion, 1.0, 0.0);
+	colour = vec4(((1.0 - f.y) * top + f.y * bottom) * (1.0 / 255.0), connectedness);
+	warped = motion;
 }

@@ -22,26 +22,31 @@
  * GPU implementation of the rules at the top of cpu_renderer.cpp. Each
  * field is uploaded as (u, v, div, confidence) texels: the divergence is
  * linear in the field, so a layer's div(D) for D = sum_k s_k f_k is the same
- * sum, and the connectedness needs no pass of its own. Per drawn layer
- * (weight > 0), in layer order:
+ * sum, and the connectedness needs no pass of its own.
  *
- *   1. mesh.vert + mesh.frag: the layer's triangle list (gl_mesh.cpp) over
- *      the padded vertex grid. The vertex shader computes each vertex's
- *      motion, connectedness and depth |D| (faster in front: a GL_GREATER
- *      test on a float depth buffer cleared to 0); the rasteriser
- *      interpolates them linearly (noperspective), as the CPU does; the
- *      fragment shader samples the image and writes the winning colour and
- *      connectedness, and its warped motion with a covered flag (two RGBA32F
- *      targets).
- *   2. accumulate.frag with additive float blending: sum w c I, sum w c, and
- *      the feathering mark (R8 rectangle texture).
+ *   1. Per drawn layer (weight > 0), mesh.vert + mesh.frag: the layer's
+ *      triangle list (gl_mesh.cpp) over the padded vertex grid. The vertex
+ *      shader computes each vertex's motion, connectedness and depth |D|
+ *      (faster in front: a GL_GREATER test on a float depth buffer cleared to
+ *      0); the rasteriser interpolates them linearly (noperspective), as the
+ *      CPU does; the fragment shader samples the image and writes the
+ *      winning colour and connectedness (RGBA16, colour / 255: 1/257 of a
+ *      grey level apart at most) and its warped motion (RG32F) into the
+ *      layer's own targets.
+ *   2. compose.frag reads every layer at once: sum w c I over sum w c, the
+ *      fall-back to the un-warped blend, and the feathering marks; it writes
+ *      the 8-bit result, or with feathering the colour and mark (RGBA16), and
+ *   3. feather.frag low-passes the pixels near a mark and rounds into the
+ *      RGBA8 output.
  *
- * Then resolve.frag normalises and falls back to the un-warped blend, and
- * feather.frag low-passes the pixels near a mark and rounds into the RGBA8
- * output (without feathering, resolve.frag rounds into it directly). Images are integer textures
- * (GL_RGB8UI) filtered by hand, so colours are the same floats as on the CPU. NaN never reaches the
- * GPU: pairInput() turns it into zero motion with zero confidence first, which is what the CPU
- * reference does with it, and BlendInput::check() and renderLayers() reject it.
+ * Two-channel and 16-bit targets, and one pass reading all layers instead of
+ * one blended pass per layer, keep the bytes per pixel low: software GL
+ * (llvmpipe) spends three times as long on an RGBA32F target as on an RG32F
+ * or RGBA16 one. Images are integer textures (GL_RGB8UI) filtered by hand, so
+ * colours are the same floats as on the CPU. NaN never reaches the GPU:
+ * pairInput() turns it into zero motion with zero confidence first, which is
+ * what the CPU reference does with it, and BlendInput::check() and
+ * renderLayers() reject it.
  */
 
 namespace timeslice::effects {
@@ -211,18 +216,18 @@ core::Result<Program> linkProgram(const std::string &vertex, const std::string &
 }
 
 Texture makeTexture(GLint internalFormat, cv::Size size, GLenum format, GLenum type,
-                    const void *data, GLenum target = GL_TEXTURE_2D, GLint filter = GL_NEAREST)
+                    const void *data, GLint filter = GL_NEAREST)
 {
 	GLuint name = 0;
 	glGenTextures(1, &name);
-	glBindTexture(target, name);
-	glTexParameteri(target, GL_TEXTURE_MIN_FILTER, filter);
-	glTexParameteri(target, GL_TEXTURE_MAG_FILTER, filter);
-	glTexParameteri(target, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-	glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-	if (target != GL_TEXTURE_RECTANGLE)
-		glTexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
-	glTexImage2D(target, 0, internalFormat, size.width, size.height, 0, format, type, data);
+	glBindTexture(GL_TEXTURE_2D, name);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, filter);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, filter);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+	glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+	glTexImage2D(GL_TEXTURE_2D, 0, internalFormat, size.width, size.height, 0, format, type,
+	             data);
 	return Texture(name);
 }
 
@@ -236,9 +241,8 @@ Texture uploadMat(const cv::Mat &m, GLint internalFormat, GLenum format, GLenum 
 }
 
 /// A framebuffer with the 2-D textures \p colours as attachments 0, 1, ...
-/// (\p rectangle: the last one is a rectangle texture) and \p depth.
-Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth = 0,
-                            bool rectangle = false)
+/// and \p depth.
+Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth = 0)
 {
 	GLuint name = 0;
 	glGenFramebuffers(1, &name);
@@ -246,10 +250,7 @@ Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth 
 	std::vector<GLenum> buffers;
 	for (GLuint texture : colours) {
 		const GLenum attachment = GLenum(GL_COLOR_ATTACHMENT0 + buffers.size());
-		const bool last = buffers.size() + 1 == colours.size();
-		glFramebufferTexture2D(GL_FRAMEBUFFER, attachment,
-		                       rectangle && last ? GL_TEXTURE_RECTANGLE : GL_TEXTURE_2D,
-		                       texture, 0);
+		glFramebufferTexture2D(GL_FRAMEBUFFER, attachment, GL_TEXTURE_2D, texture, 0);
 		buffers.push_back(attachment);
 	}
 	if (depth)
@@ -291,7 +292,7 @@ struct GlRenderer::Impl {
 	// differences apart; GL 4.5 has glClipControl.
 	bool clipControl = false;
 
-	Program mesh, accumulate, resolve, feather;
+	Program mesh, compose, feather;
 	VertexArray vertexArray;
 
 	// Input, kept on the host too: the field textures carry each field's
@@ -310,10 +311,15 @@ struct GlRenderer::Impl {
 	std::array<Buffer, 4> meshes;
 	std::array<std::size_t, 4> meshIndexCount {};
 
-	// Render targets, sized to the input.
-	Texture layerColour, layerWarped, blend, marks, resolved, output;
+	// Render targets, sized to the input: one colour and warped-motion pair
+	// per layer (created for the first count), the blend before feathering
+	// and the output.
+	std::array<Texture, 4> layerColour, layerWarped;
+	std::array<Framebuffer, 4> layerTarget;
+	std::size_t layerTargets = 0;
+	Texture composed, output;
 	Renderbuffer depth;
-	Framebuffer layerTarget, blendTarget, resolvedTarget, outputTarget;
+	Framebuffer composedTarget, outputTarget;
 	bool drawn = false;
 
 	core::Result<void> upload(const std::vector<cv::Mat> &imageList,
@@ -321,6 +327,7 @@ struct GlRenderer::Impl {
 	                          const std::vector<cv::Mat> &confidenceList, bool layers);
 	void packFields(int radius);
 	void allocateTargets();
+	void allocateLayerTargets(std::size_t layers);
 	core::Result<void> drawTerms(std::span<const float> weights, const RenderOptions &options);
 };
 
@@ -360,8 +367,7 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 	};
 	const Pass passes[] = {
 		{ &impl->mesh, "mesh.vert", "mesh.frag" },
-		{ &impl->accumulate, "fullscreen.vert", "accumulate.frag" },
-		{ &impl->resolve, "fullscreen.vert", "resolve.frag" },
+		{ &impl->compose, "fullscreen.vert", "compose.frag" },
 		{ &impl->feather, "fullscreen.vert", "feather.frag" },
 	};
 	for (const Pass &pass : passes) {
@@ -380,23 +386,34 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 
 void GlRenderer::Impl::allocateTargets()
 {
-	layerColour = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
-	layerWarped = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
-	blend = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
-	// Rectangle texture, filtered: feather.frag ORs 3x3 marks in 4 samples.
-	marks = makeTexture(GL_R8, size, GL_RED, GL_UNSIGNED_BYTE, nullptr, GL_TEXTURE_RECTANGLE,
-	                    GL_LINEAR);
-	resolved = makeTexture(GL_RGBA32F, size, GL_RGBA, GL_FLOAT, nullptr);
+	// Linear: feather.frag ORs the 3x3 marks (alpha) in 4 samples.
+	composed = makeTexture(GL_RGBA16, size, GL_RGBA, GL_UNSIGNED_SHORT, nullptr, GL_LINEAR);
 	output = makeTexture(GL_RGBA8, size, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
 	GLuint rb = 0;
 	glGenRenderbuffers(1, &rb);
 	glBindRenderbuffer(GL_RENDERBUFFER, rb);
 	glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, size.width, size.height);
 	depth = Renderbuffer(rb);
-	layerTarget = makeFramebuffer({ layerColour.get(), layerWarped.get() }, depth.get());
-	blendTarget = makeFramebuffer({ blend.get(), marks.get() }, 0, true);
-	resolvedTarget = makeFramebuffer({ resolved.get() });
+	composedTarget = makeFramebuffer({ composed.get() });
 	outputTarget = makeFramebuffer({ output.get() });
+	for (std::size_t i = 0; i < layerTargets; ++i) {
+		layerTarget[i].reset();
+		layerColour[i].reset();
+		layerWarped[i].reset();
+	}
+	layerTargets = 0;
+	glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+void GlRenderer::Impl::allocateLayerTargets(std::size_t layers)
+{
+	for (; layerTargets < layers; ++layerTargets) {
+		const std::size_t i = layerTargets;
+		layerColour[i] = makeTexture(GL_RGBA16, size, GL_RGBA, GL_UNSIGNED_SHORT, nullptr);
+		layerWarped[i] = makeTexture(GL_RG32F, size, GL_RG, GL_FLOAT, nullptr);
+		layerTarget[i] =
+		        makeFramebuffer({ layerColour[i].get(), layerWarped[i].get() }, depth.get());
+	}
 	glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
@@ -493,6 +510,7 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 		allocateTargets();
 	}
 	count = imageList.size();
+	allocateLayerTargets(count);
 	layerMode = layers;
 	hostFields = fieldMatrix;
 	hostConfidence = confidenceList;
@@ -545,6 +563,7 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 	glDisable(GL_SCISSOR_TEST);
 	glDisable(GL_CULL_FACE);
 	glDisable(GL_STENCIL_TEST);
+	glDisable(GL_BLEND);
 	glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
 	auto bindTexture = [](GLuint unit, GLuint texture) {
 		glActiveTexture(GL_TEXTURE0 + unit);
@@ -554,12 +573,24 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 		return glGetUniformLocation(program.get(), name);
 	};
 	const float clearColour[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
+	// compose.frag reads x >= 1e29 as "no triangle covers this pixel".
+	const float uncovered[4] = { 1.0e30f, 0.0f, 0.0f, 0.0f };
 
-	glBindFramebuffer(GL_FRAMEBUFFER, blendTarget.get());
-	glDisable(GL_BLEND);
-	glClearBufferfv(GL_COLOR, 0, clearColour);
-	glClearBufferfv(GL_COLOR, 1, clearColour);
-
+	// 1. Each drawn layer's warped mesh, faster in front.
+	glUseProgram(mesh.get());
+	glUniform1i(uniform(mesh, "field0"), 0);
+	glUniform1i(uniform(mesh, "field1"), 1);
+	glUniform1i(uniform(mesh, "field2"), 2);
+	glUniform1i(uniform(mesh, "confidence"), 3);
+	glUniform1i(uniform(mesh, "image"), 4);
+	glUniform2i(uniform(mesh, "size"), width, height);
+	glUniform1f(uniform(mesh, "minConnectedness"), renderOptions.minConnectedness);
+	glUniform1i(uniform(mesh, "zeroToOneDepth"), clipControl ? 1 : 0);
+	if (clipControl)
+		glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
+	glEnable(GL_DEPTH_TEST);
+	glDepthFunc(GL_GREATER);
+	glDepthMask(GL_TRUE);
 	for (std::size_t i = 0; i < count; ++i) {
 		if (!(weights[i] > 0.0f))
 			continue;
@@ -581,83 +612,52 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 				++terms;
 			}
 		}
-
-		// 1. The warped mesh, faster in front.
-		glBindFramebuffer(GL_FRAMEBUFFER, layerTarget.get());
+		glBindFramebuffer(GL_FRAMEBUFFER, layerTarget[i].get());
 		glClearBufferfv(GL_COLOR, 0, clearColour);
-		glClearBufferfv(GL_COLOR, 1, clearColour);
+		glClearBufferfv(GL_COLOR, 1, uncovered);
 		const float clearDepth = 0.0f;
-		glDepthMask(GL_TRUE);
 		glClearBufferfv(GL_DEPTH, 0, &clearDepth);
-		glEnable(GL_DEPTH_TEST);
-		glDepthFunc(GL_GREATER);
-		glUseProgram(mesh.get());
 		for (GLuint k = 0; k < 3; ++k)
 			bindTexture(k, termTextures[k]);
 		bindTexture(3, confidence[i].get());
 		bindTexture(4, images[i].get());
-		glUniform1i(uniform(mesh, "field0"), 0);
-		glUniform1i(uniform(mesh, "field1"), 1);
-		glUniform1i(uniform(mesh, "field2"), 2);
-		glUniform1i(uniform(mesh, "confidence"), 3);
-		glUniform1i(uniform(mesh, "image"), 4);
 		glUniform1i(uniform(mesh, "termCount"), terms);
 		glUniform3f(uniform(mesh, "scales"), scales[0], scales[1], scales[2]);
-		glUniform2i(uniform(mesh, "size"), width, height);
-		glUniform1f(uniform(mesh, "minConnectedness"), renderOptions.minConnectedness);
-		glUniform1i(uniform(mesh, "zeroToOneDepth"), clipControl ? 1 : 0);
-		if (clipControl)
-			glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
 		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, meshes[i].get());
 		glDrawElements(GL_TRIANGLES, GLsizei(meshIndexCount[i]), GL_UNSIGNED_INT, nullptr);
-		glDisable(GL_DEPTH_TEST);
-		if (clipControl)
-			glClipControl(GL_LOWER_LEFT, GL_NEGATIVE_ONE_TO_ONE);
-
-		// 2. Into the blend.
-		glBindFramebuffer(GL_FRAMEBUFFER, blendTarget.get());
-		glEnable(GL_BLEND);
-		glBlendEquation(GL_FUNC_ADD);
-		glBlendFunc(GL_ONE, GL_ONE);
-		glUseProgram(accumulate.get());
-		bindTexture(0, layerColour.get());
-		bindTexture(1, layerWarped.get());
-		glUniform1i(uniform(accumulate, "layerColour"), 0);
-		glUniform1i(uniform(accumulate, "layerWarped"), 1);
-		glUniform1f(uniform(accumulate, "weight"), weights[i]);
-		glUniform1i(uniform(accumulate, "feather"), renderOptions.feather ? 1 : 0);
-		glUniform1f(uniform(accumulate, "threshold2"),
-		            renderOptions.featherThreshold * renderOptions.featherThreshold);
-		glDrawArrays(GL_TRIANGLES, 0, 3);
-		glDisable(GL_BLEND);
 	}
+	glDisable(GL_DEPTH_TEST);
+	if (clipControl)
+		glClipControl(GL_LOWER_LEFT, GL_NEGATIVE_ONE_TO_ONE);
 
-	// 3. Normalise and fall back; 4. feather and round.
+	// 2. Blend all layers, fall back, mark; 3. feather and round.
 	glBindFramebuffer(GL_FRAMEBUFFER,
-	                  renderOptions.feather ? resolvedTarget.get() : outputTarget.get());
-	glUseProgram(resolve.get());
-	bindTexture(0, blend.get());
-	glUniform1i(uniform(resolve, "blend"), 0);
-	float fallbackWeights[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
+	                  renderOptions.feather ? composedTarget.get() : outputTarget.get());
+	glUseProgram(compose.get());
+	float layerWeights[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
 	for (std::size_t i = 0; i < 4; ++i) {
-		const std::string name = "image" + std::to_string(i);
-		// Absent images: any bound integer texture, with weight 0.
-		bindTexture(GLuint(1 + i), images[i < count ? i : 0].get());
-		glUniform1i(uniform(resolve, name.c_str()), GLint(1 + i));
+		const std::string k = std::to_string(i);
+		// Absent layers and images: any bound texture, with weight 0.
+		const std::size_t bound = i < count ? i : 0;
+		bindTexture(GLuint(i), layerColour[bound].get());
+		bindTexture(GLuint(4 + i), layerWarped[bound].get());
+		bindTexture(GLuint(8 + i), images[bound].get());
+		glUniform1i(uniform(compose, ("colour" + k).c_str()), GLint(i));
+		glUniform1i(uniform(compose, ("warped" + k).c_str()), GLint(4 + i));
+		glUniform1i(uniform(compose, ("image" + k).c_str()), GLint(8 + i));
 		if (i < count)
-			fallbackWeights[i] = weights[i];
+			layerWeights[i] = weights[i];
 	}
-	glUniform4fv(uniform(resolve, "weights"), 1, fallbackWeights);
-	glUniform1i(uniform(resolve, "rounded"), renderOptions.feather ? 0 : 1);
+	glUniform4fv(uniform(compose, "weights"), 1, layerWeights);
+	glUniform1i(uniform(compose, "feather"), renderOptions.feather ? 1 : 0);
+	glUniform1f(uniform(compose, "threshold2"),
+	            renderOptions.featherThreshold * renderOptions.featherThreshold);
 	glDrawArrays(GL_TRIANGLES, 0, 3);
 	if (renderOptions.feather) {
 		glBindFramebuffer(GL_FRAMEBUFFER, outputTarget.get());
 		glUseProgram(feather.get());
-		bindTexture(0, resolved.get());
-		glActiveTexture(GL_TEXTURE1);
-		glBindTexture(GL_TEXTURE_RECTANGLE, marks.get());
+		bindTexture(0, composed.get());
 		glUniform1i(uniform(feather, "colour"), 0);
-		glUniform1i(uniform(feather, "marks"), 1);
 		glDrawArrays(GL_TRIANGLES, 0, 3);
 	}
 
