@@ -154,7 +154,7 @@ int main(int argc, char **argv)
 	CLI::App app { "Interpolation renderer speed: GL (headless EGL) vs the CPU reference" };
 	std::string sizesArg = "960x540,1920x1080", imagesArg = "2,3", output;
 	double seconds = 1.0;
-	bool quick = false, noCpu = false;
+	bool quick = false, noCpu = false, noFeather = false;
 	app.add_option("--sizes", sizesArg, "Output sizes, WxH,...")->capture_default_str();
 	app.add_option("--images", imagesArg, "Images per blend, from 2 to 4, comma separated")
 	        ->capture_default_str();
@@ -162,6 +162,7 @@ int main(int argc, char **argv)
 	app.add_option("--output", output, "Also write the table to this file");
 	app.add_flag("--quick", quick, "One small case (960x540, 2 images), 0.2 s: a smoke run");
 	app.add_flag("--no-cpu", noCpu, "Skip the CPU reference (e.g. at 4K on a GPU machine)");
+	app.add_flag("--no-feather", noFeather, "Render without feathering (both renderers)");
 	CLI11_PARSE(app, argc, argv);
 	if (quick) {
 		sizesArg = "960x540";
@@ -194,6 +195,9 @@ int main(int argc, char **argv)
 		counts.push_back(n);
 	}
 
+	effects::RenderOptions render;
+	render.feather = !noFeather;
+
 	auto context = effects::GlContext::createHeadless();
 	std::string glName = "none";
 	if (context)
@@ -216,8 +220,8 @@ int main(int argc, char **argv)
 				Row row { sizeName, n, "cpu" };
 				row.drawMs = timeIt(
 				        [&] {
-					        auto out =
-					                effects::interpolateImages(input, weights);
+					        auto out = effects::interpolateImages(input, weights,
+					                                                      render);
 					        if (!out)
 						        std::fprintf(stderr, "cpu: %s\n",
 						                     out.error().message.c_str());
@@ -249,7 +253,7 @@ int main(int argc, char **argv)
 				        (2.0 * n * (size.width + 1) * (size.height + 1));
 				row.drawMs = timeIt(
 				        [&] {
-					        { effects::RenderOptions ro; ro.feather = !getenv("NOFEATHER"); (void)(*gl)->draw(weights, ro); }
+					        (void)(*gl)->draw(weights, render);
 					        (*gl)->finish();
 				        },
 				        seconds);

@@ -21,10 +21,10 @@ uniform sampler2D warped0;
 uniform sampler2D warped1;
 uniform sampler2D warped2;
 uniform sampler2D warped3;
-uniform usampler2D image0;
-uniform usampler2D image1;
-uniform usampler2D image2;
-uniform usampler2D image3;
+uniform sampler2D image0;
+uniform sampler2D image1;
+uniform sampler2D image2;
+uniform sampler2D image3;
 uniform vec4 weights; // 0 for absent images; a layer is drawn iff its weight > 0
 uniform bool feather;
 uniform float threshold2;
@@ -77,12 +77,13 @@ void main()
 	if (sum.a > 0.0) {
 		c = sum.rgb * (1.0 / sum.a);
 	} else {
-		c = weights.x * vec3(texelFetch(image0, p, 0).rgb);
-		c += weights.y * vec3(texelFetch(image1, p, 0).rgb);
+		// Unnormalised first: the same floats as the CPU's sum.
+		c = weights.x * roundEven(255.0 * texelFetch(image0, p, 0).rgb);
+		c += weights.y * roundEven(255.0 * texelFetch(image1, p, 0).rgb);
 		if (weights.z > 0.0)
-			c += weights.z * vec3(texelFetch(image2, p, 0).rgb);
+			c += weights.z * roundEven(255.0 * texelFetch(image2, p, 0).rgb);
 		if (weights.w > 0.0)
-			c += weights.w * vec3(texelFetch(image3, p, 0).rgb);
+			c += weights.w * roundEven(255.0 * texelFetch(image3, p, 0).rgb);
 	}
 	c = clamp(c, 0.0, 255.0);
 	result = feather ? vec4(c * (1.0 / 255.0), marked ? 1.0 : 0.0)

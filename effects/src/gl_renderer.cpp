@@ -42,8 +42,10 @@
  * Two-channel and 16-bit targets, and one pass reading all layers instead of
  * one blended pass per layer, keep the bytes per pixel low: software GL
  * (llvmpipe) spends three times as long on an RGBA32F target as on an RG32F
- * or RGBA16 one. Images are integer textures (GL_RGB8UI) filtered by hand, so
- * colours are the same floats as on the CPU. NaN never reaches the GPU:
+ * or RGBA16 one, and as long on four fetches from an RGBA8 texture as on one
+ * from the 3-byte integer format. Images are GL_RGBA8 textures filtered by
+ * hand on their integer values, so colours are the same floats as on the
+ * CPU. NaN never reaches the GPU:
  * pairInput() turns it into zero motion with zero confidence first, which is
  * what the CPU reference does with it, and BlendInput::check() and
  * renderLayers() reject it.
@@ -523,7 +525,7 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 			t.reset();
 		if (i >= count)
 			continue;
-		images[i] = uploadMat(imageList[i], GL_RGB8UI, GL_RGB_INTEGER, GL_UNSIGNED_BYTE);
+		images[i] = uploadMat(imageList[i], GL_RGBA8, GL_RGB, GL_UNSIGNED_BYTE);
 		const cv::Mat &conf = confidenceList.empty() ? cv::Mat() : confidenceList[i];
 		confidence[i] = conf.empty() ? uploadMat(cv::Mat(size, CV_32F, cv::Scalar(1.0)),
 		                                         GL_R32F, GL_RED, GL_FLOAT)
