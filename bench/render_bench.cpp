@@ -220,8 +220,8 @@ int main(int argc, char **argv)
 				Row row { sizeName, n, "cpu" };
 				row.drawMs = timeIt(
 				        [&] {
-					        auto out = effects::interpolateImages(input, weights,
-					                                                      render);
+					        auto out = effects::interpolateImages(
+					                input, weights, render);
 					        if (!out)
 						        std::fprintf(stderr, "cpu: %s\n",
 						                     out.error().message.c_str());

@@ -101,8 +101,8 @@ public:
 	          const cv::Vec4f &tolerance)
 	{
 		// Level 0: the smallest blocks; level l + 1 merges 2 x 2 of level l.
-		for (int size = blockSize, c = cols, r = rows; size <= maxBlockSize && c > 0 && r > 0;
-		     size *= 2, c /= 2, r /= 2) {
+		for (int size = blockSize, c = cols, r = rows;
+		     size <= maxBlockSize && c > 0 && r > 0; size *= 2, c /= 2, r /= 2) {
 			const std::size_t level = levels_.size();
 			levels_.push_back({ size, c, r, std::vector<uint8_t>(std::size_t(c) * r) });
 			Level &here = levels_.back();
@@ -113,13 +113,15 @@ public:
 						if (level > 0) {
 							const Level &below = levels_[level - 1];
 							for (int k = 0; k < 4 && children; ++k)
-								children = below.fan(2 * bx + k % 2,
-								                     2 * by + k / 2);
+								children =
+								        below.fan(2 * bx + k % 2,
+								                  2 * by + k / 2);
 						}
 						here.fans[std::size_t(by) * c + bx] =
-						        children && blockIsAffine(grid, 1 + bx * size,
-						                                  1 + by * size, size,
-						                                  tolerance);
+						        children &&
+						        blockIsAffine(grid, 1 + bx * size,
+						                      1 + by * size, size,
+						                      tolerance);
 					}
 			});
 		}
@@ -204,7 +206,8 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	for (int qy = 0; qy < quadRows; ++qy)
 		for (int qx = 0; qx < quadCols; ++qx) {
 			const int bx = (qx - 1) / b, by = (qy - 1) / b;
-			const bool inBlocks = qx >= 1 && qy >= 1 && bx < blockCols && by < blockRows;
+			const bool inBlocks =
+			        qx >= 1 && qy >= 1 && bx < blockCols && by < blockRows;
 			if (!inBlocks || tree.fine(bx, by))
 				markQuad(qx, qy);
 		}
@@ -213,7 +216,8 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 			if (const int size = tree.fanAt(bx, by)) {
 				const int x0 = 1 + bx * b, y0 = 1 + by * b;
 				for (int k = 0; k < 4; ++k)
-					corner[grid.index(x0 + size * (k % 2), y0 + size * (k / 2))] = 1;
+					corner[grid.index(x0 + size * (k % 2),
+					                  y0 + size * (k / 2))] = 1;
 			}
 	auto marked = [&](int vx, int vy) { return corner[grid.index(vx, vy)] != 0; };
 	auto quadRow = [&](int qy, int qx0, int qx1) {

@@ -3,10 +3,10 @@
 #include "timeslice/effects/gl_renderer.h"
 
 #include <array>
-#include <cstdlib>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <new>
 #include <optional>
 #include <string>
@@ -413,8 +413,8 @@ void GlRenderer::Impl::allocateLayerTargets(std::size_t layers)
 		const std::size_t i = layerTargets;
 		layerColour[i] = makeTexture(GL_RGBA16, size, GL_RGBA, GL_UNSIGNED_SHORT, nullptr);
 		layerWarped[i] = makeTexture(GL_RG32F, size, GL_RG, GL_FLOAT, nullptr);
-		layerTarget[i] =
-		        makeFramebuffer({ layerColour[i].get(), layerWarped[i].get() }, depth.get());
+		layerTarget[i] = makeFramebuffer({ layerColour[i].get(), layerWarped[i].get() },
+		                                 depth.get());
 	}
 	glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
@@ -458,7 +458,8 @@ void GlRenderer::Impl::packFields(int radius)
 	// whose error is about 2 |div| times the divergence's: hence a tighter
 	// bound on div. The confidence must match exactly.
 	const float tolerance = options.meshTolerance;
-	const cv::Vec4f bounds(tolerance, tolerance, getenv("DIVTOL") ? 1.0f : tolerance / 8.0f, 0.0f);
+	const cv::Vec4f bounds(tolerance, tolerance, getenv("DIVTOL") ? 1.0f : tolerance / 8.0f,
+	                       0.0f);
 	const cv::Mat noConfidence;
 	for (std::size_t i = 0; i < count; ++i) {
 		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];
