@@ -39,3 +39,6 @@ set_tests_properties(effects/missing_shader PROPERTIES
 
 # Tests that need a real device carry the label "hardware" (they skip without one).
 set_tests_properties(capture/v4l2_hardware capture/libcamera_hardware PROPERTIES LABELS "capture;hardware")
+
+# The mesh builder is internal to the effects library.
+target_include_directories(test_effects_gl_mesh PRIVATE ${PROJECT_SOURCE_DIR}/effects/src)

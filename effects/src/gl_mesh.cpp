@@ -36,21 +36,30 @@ private:
 	std::span<const cv::Mat> fields_;
 };
 
+/// Quads [x0, x0 + w) x [y0, y0 + h) of the vertex grid.
+struct Rect {
+	int x0, y0, w, h;
+};
+
 /// Interpolation of a value over the fan of four triangles from the centre
-/// vertex (h, h) of a block [0, 2h]^2 to its corners, at local vertex (i, j).
-/// Each triangle is (corner a, corner b, centre); the value is linear in it.
-cv::Vec4f fanValue(int i, int j, int h, const cv::Vec4f corner[4], const cv::Vec4f &centre)
+/// vertex (w / 2, h / 2) of a block [0, w] x [0, h] (w, h even) to its
+/// corners, at local vertex (i, j). Each triangle is (corner a, corner b,
+/// centre); the value is linear in it.
+cv::Vec4f fanValue(int i, int j, int w, int h, const cv::Vec4f corner[4], const cv::Vec4f &centre)
 {
-	// corner: 0 = (0, 0), 1 = (2h, 0), 2 = (2h, 2h), 3 = (0, 2h).
-	const int rx = i - h, ry = j - h;
+	// corner: 0 = (0, 0), 1 = (w, 0), 2 = (w, h), 3 = (0, h).
+	const int rx = i - w / 2, ry = j - h / 2;
 	if (rx == 0 && ry == 0)
 		return centre;
+	// The diagonals split the block into four triangles: compare the
+	// offsets scaled by the other side, rx / (w / 2) against ry / (h / 2).
+	const long sx = long(rx) * h, sy = long(ry) * w;
 	int a, b;
-	if (-ry >= std::abs(rx)) {
+	if (-sy >= std::abs(sx)) {
 		a = 0, b = 1; // top
-	} else if (rx >= std::abs(ry)) {
+	} else if (sx >= std::abs(sy)) {
 		a = 1, b = 2; // right
-	} else if (ry >= std::abs(rx)) {
+	} else if (sy >= std::abs(sx)) {
 		a = 2, b = 3; // bottom
 	} else {
 		a = 3, b = 0; // left
@@ -58,8 +67,8 @@ cv::Vec4f fanValue(int i, int j, int h, const cv::Vec4f corner[4], const cv::Vec
 	static const int cx[4] = { 0, 2, 2, 0 };
 	static const int cy[4] = { 0, 0, 2, 2 };
 	// p - m = la (A - m) + lb (B - m), solved by Cramer's rule.
-	const double ax = (cx[a] - 1) * h, ay = (cy[a] - 1) * h;
-	const double bx = (cx[b] - 1) * h, by = (cy[b] - 1) * h;
+	const double ax = (cx[a] - 1) * (w / 2), ay = (cy[a] - 1) * (h / 2);
+	const double bx = (cx[b] - 1) * (w / 2), by = (cy[b] - 1) * (h / 2);
 	const double det = ax * by - ay * bx;
 	const double la = (rx * by - ry * bx) / det;
 	const double lb = (ax * ry - ay * rx) / det;
@@ -70,23 +79,30 @@ cv::Vec4f fanValue(int i, int j, int h, const cv::Vec4f corner[4], const cv::Vec
 	return out;
 }
 
-/// Whether the block with top-left vertex (x0, y0) and size b may be a fan.
-bool blockIsAffine(const VertexGrid &grid, int x0, int y0, int b, const cv::Vec4f &tolerance)
+bool withinTolerance(const cv::Vec4f &d, const cv::Vec4f &tolerance)
 {
-	const int h = b / 2;
+	for (int c = 0; c < 4; ++c)
+		if (!(std::abs(d[c]) <= tolerance[c]))
+			return false;
+	return true;
+}
+
+/// Whether the block \p r (even sides) may be a fan.
+bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &tolerance)
+{
 	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
-		const cv::Vec4f corner[4] = { grid.field(k, x0, y0), grid.field(k, x0 + b, y0),
-			                      grid.field(k, x0 + b, y0 + b),
-			                      grid.field(k, x0, y0 + b) };
-		const cv::Vec4f centre = grid.field(k, x0 + h, y0 + h);
-		for (int j = 0; j <= b; ++j)
-			for (int i = 0; i <= b; ++i) {
-				const cv::Vec4f d = grid.field(k, x0 + i, y0 + j) -
-				                    fanValue(i, j, h, corner, centre);
-				for (int c = 0; c < 4; ++c)
-					if (!(std::abs(d[c]) <= tolerance[c]))
-						return false;
-			}
+		const cv::Vec4f corner[4] = { grid.field(k, r.x0, r.y0),
+			                      grid.field(k, r.x0 + r.w, r.y0),
+			                      grid.field(k, r.x0 + r.w, r.y0 + r.h),
+			                      grid.field(k, r.x0, r.y0 + r.h) };
+		const cv::Vec4f centre = grid.field(k, r.x0 + r.w / 2, r.y0 + r.h / 2);
+		for (int j = 0; j <= r.h; ++j)
+			for (int i = 0; i <= r.w; ++i)
+				if (!withinTolerance(
+				            grid.field(k, r.x0 + i, r.y0 + j) -
+				                    fanValue(i, j, r.w, r.h, corner, centre),
+				            tolerance))
+					return false;
 	}
 	return true;
 }
@@ -117,11 +133,11 @@ public:
 								        below.fan(2 * bx + k % 2,
 								                  2 * by + k / 2);
 						}
+						const Rect block { 1 + bx * size, 1 + by * size,
+							           size, size };
 						here.fans[std::size_t(by) * c + bx] =
 						        children &&
-						        blockIsAffine(grid, 1 + bx * size,
-						                      1 + by * size, size,
-						                      tolerance);
+						        blockIsAffine(grid, block, tolerance);
 					}
 			});
 		}
@@ -161,12 +177,109 @@ private:
 	std::vector<Level> levels_;
 };
 
-void addQuad(const VertexGrid &grid, int qx, int qy, std::vector<uint32_t> &out)
+/// Collects the cells of the simplified mesh (per-pixel quads and fans),
+/// marks their corners, then writes their triangles: a fan's side takes
+/// every marked vertex on it, the corners of the cells beyond it, so
+/// neighbouring cells share every edge.
+class MeshBuilder
 {
-	const uint32_t v00 = grid.index(qx, qy), v10 = v00 + 1;
-	const uint32_t v01 = grid.index(qx, qy + 1), v11 = v01 + 1;
-	out.insert(out.end(), { v00, v10, v11, v00, v11, v01 });
-}
+public:
+	MeshBuilder(const VertexGrid &grid, std::vector<uint32_t> &out)
+	    : grid_(grid), out_(out), corner_(std::size_t(grid.cols()) * grid.rows(), 0)
+	{}
+
+	void quads(const Rect &r)
+	{
+		if (r.w <= 0 || r.h <= 0)
+			return;
+		cells_.push_back({ Cell::Quads, r });
+		for (int y = r.y0; y <= r.y0 + r.h; ++y)
+			for (int x = r.x0; x <= r.x0 + r.w; ++x)
+				mark(x, y);
+	}
+	void fan(const Rect &r)
+	{
+		cells_.push_back({ Cell::Fan, r });
+		markCorners(r.x0, r.y0, r.w, r.h);
+	}
+
+	/// Writes the cells in the order of their first quad, row-major, as
+	/// the CPU reference draws its quads (the first drawn of two equally
+	/// fast fragments wins).
+	void write()
+	{
+		std::stable_sort(cells_.begin(), cells_.end(), [](const Cell &a, const Cell &b) {
+			return a.rect.y0 != b.rect.y0 ? a.rect.y0 < b.rect.y0
+			                              : a.rect.x0 < b.rect.x0;
+		});
+		for (const Cell &cell : cells_) {
+			switch (cell.kind) {
+			case Cell::Quads:
+				writeQuads(cell.rect);
+				break;
+			case Cell::Fan:
+				writeFan(cell.rect);
+				break;
+			}
+		}
+	}
+
+private:
+	struct Cell {
+		enum Kind { Quads, Fan } kind;
+		Rect rect;
+	};
+
+	void mark(int vx, int vy) { corner_[grid_.index(vx, vy)] = 1; }
+	bool marked(int vx, int vy) const { return corner_[grid_.index(vx, vy)] != 0; }
+	void markCorners(int x0, int y0, int w, int h)
+	{
+		mark(x0, y0);
+		mark(x0 + w, y0);
+		mark(x0, y0 + h);
+		mark(x0 + w, y0 + h);
+	}
+	void push(uint32_t a, uint32_t b, uint32_t c) { out_.insert(out_.end(), { a, b, c }); }
+
+	void writeQuads(const Rect &r)
+	{
+		for (int qy = r.y0; qy < r.y0 + r.h; ++qy)
+			for (int qx = r.x0; qx < r.x0 + r.w; ++qx) {
+				const uint32_t v00 = grid_.index(qx, qy), v10 = v00 + 1;
+				const uint32_t v01 = grid_.index(qx, qy + 1), v11 = v01 + 1;
+				push(v00, v10, v11);
+				push(v00, v11, v01);
+			}
+	}
+
+	void writeFan(const Rect &r)
+	{
+		// Boundary loop: top left to right, right top to bottom, bottom
+		// right to left, left bottom to top.
+		boundary_.clear();
+		auto take = [&](int vx, int vy) {
+			if (marked(vx, vy))
+				boundary_.push_back(grid_.index(vx, vy));
+		};
+		for (int i = 0; i < r.w; ++i)
+			take(r.x0 + i, r.y0);
+		for (int j = 0; j < r.h; ++j)
+			take(r.x0 + r.w, r.y0 + j);
+		for (int i = r.w; i > 0; --i)
+			take(r.x0 + i, r.y0 + r.h);
+		for (int j = r.h; j > 0; --j)
+			take(r.x0, r.y0 + j);
+		const uint32_t centre = grid_.index(r.x0 + r.w / 2, r.y0 + r.h / 2);
+		for (std::size_t k = 0; k < boundary_.size(); ++k)
+			push(centre, boundary_[k], boundary_[(k + 1) % boundary_.size()]);
+	}
+
+	const VertexGrid &grid_;
+	std::vector<uint32_t> &out_;
+	std::vector<uint8_t> corner_;
+	std::vector<Cell> cells_;
+	std::vector<uint32_t> boundary_;
+};
 
 } // namespace
 
@@ -177,96 +290,64 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	const int quadCols = grid.cols() - 1;
 	const int quadRows = grid.rows() - 1;
 	std::vector<uint32_t> out;
+	MeshBuilder mesh(grid, out);
 	if (!(tolerance[0] > 0.0f) || blockSize < 2 || blockSize % 2 != 0) {
 		out.reserve(std::size_t(quadCols) * quadRows * 6);
-		for (int qy = 0; qy < quadRows; ++qy)
-			for (int qx = 0; qx < quadCols; ++qx)
-				addQuad(grid, qx, qy, out);
+		mesh.quads({ 0, 0, quadCols, quadRows });
+		mesh.write();
 		return out;
 	}
-
-	// Blocks tile the quads between image pixels, from pixel (0, 0) on; the
-	// ring of quads around the image (whose outer vertices repeat the border
-	// pixels, so are never affine with the inside) and the margin left over
-	// right and below are drawn per pixel.
 	const int b = blockSize;
-	const int blockCols = std::max((quadCols - 2) / b, 0);
-	const int blockRows = std::max((quadRows - 2) / b, 0);
-	const BlockTree tree(grid, blockCols, blockRows, b, std::max(maxBlockSize, b), tolerance);
+	maxBlockSize = std::max(maxBlockSize, b);
 
-	// Every corner of every cell (a pixel quad or a fan) is marked. A fan's
-	// side takes exactly the marked vertices on it: the corners of the cells
-	// beyond it, which are the vertices their sides take in turn, so every
-	// edge is shared by exactly two triangles or lies on the outer border.
-	std::vector<uint8_t> corner(std::size_t(grid.cols()) * grid.rows(), 0);
-	auto markQuad = [&](int qx, int qy) {
-		for (int k = 0; k < 4; ++k)
-			corner[grid.index(qx + k % 2, qy + k / 2)] = 1;
-	};
-	for (int qy = 0; qy < quadRows; ++qy)
-		for (int qx = 0; qx < quadCols; ++qx) {
-			const int bx = (qx - 1) / b, by = (qy - 1) / b;
-			const bool inBlocks =
-			        qx >= 1 && qy >= 1 && bx < blockCols && by < blockRows;
-			if (!inBlocks || tree.fine(bx, by))
-				markQuad(qx, qy);
-		}
-	for (int by = 0; by < blockRows; ++by)
-		for (int bx = 0; bx < blockCols; ++bx)
-			if (const int size = tree.fanAt(bx, by)) {
-				const int x0 = 1 + bx * b, y0 = 1 + by * b;
-				for (int k = 0; k < 4; ++k)
-					corner[grid.index(x0 + size * (k % 2),
-					                  y0 + size * (k / 2))] = 1;
-			}
-	auto marked = [&](int vx, int vy) { return corner[grid.index(vx, vy)] != 0; };
-	auto quadRow = [&](int qy, int qx0, int qx1) {
-		for (int qx = qx0; qx < qx1; ++qx)
-			addQuad(grid, qx, qy, out);
-	};
+	// The ring of quads around the image, whose outer vertices repeat the
+	// border pixels (so are never affine with the inside), is drawn per
+	// pixel.
+	mesh.quads({ 0, 0, quadCols, 1 });
+	mesh.quads({ 0, quadRows - 1, quadCols, 1 });
+	mesh.quads({ 0, 1, 1, quadRows - 2 });
+	mesh.quads({ quadCols - 1, 1, 1, quadRows - 2 });
 
-	out.reserve(std::size_t(quadCols) * quadRows); // a guess: mostly fans
-	quadRow(0, 0, quadCols);
-	std::vector<uint32_t> boundary;
-	for (int by = 0; by < blockRows; ++by) {
+	// Inside the ring: blocks from pixel (0, 0) on, in a quadtree; the
+	// margin left over right and below as blocks of its even width or
+	// height, and a last odd column and row per pixel.
+	const int innerCols = quadCols - 2, innerRows = quadRows - 2;
+	const int blockCols = std::max(innerCols / b, 0);
+	const int blockRows = std::max(innerRows / b, 0);
+	const BlockTree tree(grid, blockCols, blockRows, b, maxBlockSize, tolerance);
+	const int marginX = 1 + blockCols * b, marginY = 1 + blockRows * b;
+	const int marginW = (innerCols - blockCols * b) & ~1;
+	const int marginH = (innerRows - blockRows * b) & ~1;
+	const int oddX = marginX + marginW, oddY = marginY + marginH;
+	auto block = [&](const Rect &r) {
+		if (r.w < 2 || r.h < 2)
+			mesh.quads(r);
+		else if (blockIsAffine(grid, r, tolerance))
+			mesh.fan(r);
+		else
+			mesh.quads(r);
+	};
+	for (int by = 0; by <= blockRows; ++by) {
 		const int y0 = 1 + by * b;
-		for (int qy = y0; qy < y0 + b; ++qy)
-			quadRow(qy, 0, 1);
+		const int h = by < blockRows ? b : marginH;
+		if (h == 0)
+			break;
 		for (int bx = 0; bx < blockCols; ++bx) {
 			const int x0 = 1 + bx * b;
-			if (tree.fine(bx, by)) {
-				for (int qy = y0; qy < y0 + b; ++qy)
-					quadRow(qy, x0, x0 + b);
-				continue;
+			if (by == blockRows) {
+				block({ x0, y0, b, h });
+			} else if (tree.fine(bx, by)) {
+				mesh.quads({ x0, y0, b, b });
+			} else if (const int size = tree.fanAt(bx, by)) {
+				mesh.fan({ x0, y0, size, size });
 			}
-			const int s = tree.fanAt(bx, by);
-			if (s == 0)
-				continue; // inside a larger fan, drawn from its corner
-			// Boundary loop: top left to right, right top to bottom,
-			// bottom right to left, left bottom to top.
-			boundary.clear();
-			for (int i = 0; i < s; ++i)
-				if (marked(x0 + i, y0))
-					boundary.push_back(grid.index(x0 + i, y0));
-			for (int j = 0; j < s; ++j)
-				if (marked(x0 + s, y0 + j))
-					boundary.push_back(grid.index(x0 + s, y0 + j));
-			for (int i = s; i > 0; --i)
-				if (marked(x0 + i, y0 + s))
-					boundary.push_back(grid.index(x0 + i, y0 + s));
-			for (int j = s; j > 0; --j)
-				if (marked(x0, y0 + j))
-					boundary.push_back(grid.index(x0, y0 + j));
-			const uint32_t centre = grid.index(x0 + s / 2, y0 + s / 2);
-			for (std::size_t k = 0; k < boundary.size(); ++k)
-				out.insert(out.end(), { centre, boundary[k],
-				                        boundary[(k + 1) % boundary.size()] });
 		}
-		for (int qy = y0; qy < y0 + b; ++qy)
-			quadRow(qy, 1 + blockCols * b, quadCols);
+		if (marginW > 0)
+			block({ marginX, y0, marginW, h });
+		mesh.quads({ oddX, y0, quadCols - 1 - oddX, h });
 	}
-	for (int qy = 1 + blockRows * b; qy < quadRows; ++qy)
-		quadRow(qy, 0, quadCols);
+	mesh.quads({ 1, oddY, innerCols, quadRows - 1 - oddY });
+	mesh.write();
 	return out;
 }
 

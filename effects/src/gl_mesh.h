@@ -30,8 +30,10 @@ namespace timeslice::effects {
 /// A fan's side takes every vertex on it that is a corner of a cell beyond
 /// it (a pixel quad or a smaller fan), so the mesh stays watertight (every
 /// edge is shared by exactly two triangles or lies on the outer border) and
-/// the top-left rule still covers each pixel centre once. The ring of quads
-/// around the image is always per pixel.
+/// the top-left rule still covers each pixel centre once. The margin right
+/// and below that whole blocks leave is cut into blocks of its even width or
+/// height, tested the same way, and a last odd column or row. The ring of
+/// quads around the image is always per pixel.
 /// \param[in] attributes CV_32FC4 of size W x H, finite: what the vertex
 ///            shader interpolates, or what it combines linearly (the
 ///            fields, with weights summing to at most 1, so the bounds hold

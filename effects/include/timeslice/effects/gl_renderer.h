@@ -22,11 +22,12 @@ struct GlRendererOptions {
 	/// CPU reference, triangle for triangle. > 0: blocks of blockSize x
 	/// blockSize pixels whose fields are affine within this tolerance (their
 	/// divergence within tolerance / 8, their confidence constant) are drawn
-	/// as a fan of a few triangles; the output then moves by at most about
-	/// the tolerance. On RubberWhale with DIS fields 0.1 px keeps 40% of the
-	/// triangles and changes no pixel by more than 1 grey level (mean
-	/// 0.006). Software GL (llvmpipe) spends much of its time per triangle;
-	/// GPUs gain at 4K.
+	/// as a fan of a few triangles, merged in a quadtree up to maxBlockSize;
+	/// the output then moves by at most about the tolerance. On RubberWhale
+	/// with the default solver's fields 0.1 px keeps 42% of the triangles
+	/// and changes no pixel by more than 1 grey level (mean 0.008); on
+	/// smooth motion a few percent remain. Software GL (llvmpipe) spends
+	/// most of its time per triangle; GPUs gain at 4K.
 	float meshTolerance = 0.1f;
 	/// Smallest block of the simplification, pixels; even, 2 to 64.
 	int blockSize = 8;

@@ -1,0 +1,180 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The simplified mesh of the GL renderer (effects/src/gl_mesh.cpp), checked
+// in the vertex grid without GL: it must tile the padded grid exactly
+// (watertight, no overlap) and interpolate every grid vertex it covers
+// within the tolerance, for image sizes with and without margins, across a
+// motion discontinuity and on smooth motion where the quadtree merges.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "gl_mesh.h"
+
+namespace timeslice::effects {
+namespace {
+
+/// (u, v, div, confidence) per pixel from \p motion(x, y).
+template <typename Motion> cv::Mat attributes(cv::Size size, Motion motion)
+{
+	cv::Mat m(size, CV_32FC4);
+	for (int y = 0; y < size.height; ++y)
+		for (int x = 0; x < size.width; ++x) {
+			const cv::Vec2f d = motion(x, y);
+			m.at<cv::Vec4f>(y, x) = cv::Vec4f(d[0], d[1], 0.0f, 1.0f);
+		}
+	return m;
+}
+
+struct MeshCheck {
+	std::size_t triangles = 0;
+	double area = 0.0; ///< sum of the triangles' areas in the vertex grid
+	int badEdges = 0; ///< edges not shared by exactly two triangles (one on the border)
+	int degenerate = 0; ///< triangles of zero area
+	double worstError = 0.0; ///< largest |interpolated - true| of u, v at a covered vertex
+};
+
+MeshCheck check(const std::vector<uint32_t> &indices, const cv::Mat &field)
+{
+	const int cols = field.cols + 2, rows = field.rows + 2;
+	auto value = [&](int vx, int vy) {
+		return field.at<cv::Vec4f>(std::clamp(vy - 1, 0, field.rows - 1),
+		                           std::clamp(vx - 1, 0, field.cols - 1));
+	};
+	MeshCheck result;
+	result.triangles = indices.size() / 3;
+	std::map<std::pair<uint32_t, uint32_t>, int> edges;
+	for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+		int x[3], y[3];
+		for (int e = 0; e < 3; ++e) {
+			uint32_t a = indices[t + e], b = indices[t + (e + 1) % 3];
+			edges[{ std::min(a, b), std::max(a, b) }]++;
+			x[e] = int(indices[t + e] % uint32_t(cols));
+			y[e] = int(indices[t + e] / uint32_t(cols));
+		}
+		const double det =
+		        double(x[1] - x[0]) * (y[2] - y[0]) - double(x[2] - x[0]) * (y[1] - y[0]);
+		if (det == 0.0) {
+			++result.degenerate;
+			continue;
+		}
+		result.area += std::abs(det) / 2.0;
+		const int x0 = std::min({ x[0], x[1], x[2] }), x1 = std::max({ x[0], x[1], x[2] });
+		const int y0 = std::min({ y[0], y[1], y[2] }), y1 = std::max({ y[0], y[1], y[2] });
+		for (int py = y0; py <= y1; ++py)
+			for (int px = x0; px <= x1; ++px) {
+				const double l1 = (double(px - x[0]) * (y[2] - y[0]) -
+				                   double(x[2] - x[0]) * (py - y[0])) /
+				                  det;
+				const double l2 = (double(x[1] - x[0]) * (py - y[0]) -
+				                   double(px - x[0]) * (y[1] - y[0])) /
+				                  det;
+				const double l0 = 1.0 - l1 - l2;
+				if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9)
+					continue;
+				for (int c = 0; c < 2; ++c) {
+					const double v = l0 * value(x[0], y[0])[c] +
+					                 l1 * value(x[1], y[1])[c] +
+					                 l2 * value(x[2], y[2])[c];
+					result.worstError = std::max(
+					        result.worstError, std::abs(v - value(px, py)[c]));
+				}
+			}
+	}
+	for (const auto &[edge, uses] : edges) {
+		const int ax = int(edge.first % uint32_t(cols)),
+		          ay = int(edge.first / uint32_t(cols));
+		const int bx = int(edge.second % uint32_t(cols)),
+		          by = int(edge.second / uint32_t(cols));
+		const bool border = (ax == bx && (ax == 0 || ax == cols - 1)) ||
+		                    (ay == by && (ay == 0 || ay == rows - 1));
+		if (uses != (border ? 1 : 2))
+			++result.badEdges;
+	}
+	return result;
+}
+
+const cv::Vec4f kTolerance(0.1f, 0.1f, 0.0125f, 0.0f);
+
+TEST(GlMesh, ZeroToleranceIsThePerPixelMesh)
+{
+	const cv::Mat field = attributes(
+	        cv::Size(7, 5), [](int x, int y) { return cv::Vec2f(0.5f * x, -0.25f * y); });
+	const std::vector<cv::Mat> fields { field };
+	const std::vector<uint32_t> indices = meshIndices(7, 5, fields, cv::Vec4f(0.0f), 8, 64);
+	ASSERT_EQ(indices.size(), std::size_t(8 * 6 * 6));
+	// Quad (qx, qy) row-major: (v00, v10, v11), (v00, v11, v01).
+	const uint32_t cols = 9;
+	for (uint32_t qy = 0; qy < 6; ++qy)
+		for (uint32_t qx = 0; qx < 8; ++qx) {
+			const std::size_t at = (qy * 8 + qx) * 6;
+			const uint32_t v00 = qy * cols + qx;
+			const std::vector<uint32_t> want { v00, v00 + 1,        v00 + cols + 1,
+				                           v00, v00 + cols + 1, v00 + cols };
+			EXPECT_TRUE(
+			        std::equal(want.begin(), want.end(), indices.begin() + long(at)))
+			        << "quad " << qx << ", " << qy;
+		}
+}
+
+TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
+{
+	struct Case {
+		const char *name;
+		cv::Size size;
+		int motion; // 0 affine, 1 a discontinuity, 2 smooth but curved
+	};
+	// 331 x 251: quads between pixels 330 x 250, margins 2 (blocks of 8);
+	// 336 x 256: margins 7 (an even strip of 6 and an odd column).
+	const Case cases[] = {
+		{ "affine, margins 2", cv::Size(331, 251), 0 },
+		{ "affine, margins 7", cv::Size(336, 256), 0 },
+		{ "discontinuity", cv::Size(336, 256), 1 },
+		{ "curved", cv::Size(331, 256), 2 },
+		{ "smaller than a block", cv::Size(6, 5), 0 },
+	};
+	for (const Case &c : cases) {
+		const cv::Mat field = attributes(c.size, [&](int x, int y) {
+			switch (c.motion) {
+			case 0:
+				return cv::Vec2f(0.02f * x + 1.5f, -0.01f * y + 0.003f * x);
+			case 1:
+				return cv::Vec2f(x > 150 && y > 60 && y < 170 ? 6.0f : 0.5f, 0.0f);
+			default:
+				return cv::Vec2f(3.0f * std::sin(0.02f * x),
+				                 2.0f * std::cos(0.03f * y));
+			}
+		});
+		const std::vector<cv::Mat> fields { field };
+		const std::vector<uint32_t> indices =
+		        meshIndices(c.size.width, c.size.height, fields, kTolerance, 8, 64);
+		const MeshCheck m = check(indices, field);
+		const double full = double(c.size.width + 1) * (c.size.height + 1);
+		std::printf("%s: %zu triangles (%.1f%% of the per-pixel mesh), worst error %.4f\n",
+		            c.name, m.triangles, 100.0 * double(m.triangles) / (2.0 * full),
+		            m.worstError);
+		EXPECT_EQ(m.degenerate, 0) << c.name;
+		EXPECT_EQ(m.badEdges, 0) << c.name;
+		EXPECT_DOUBLE_EQ(m.area, full) << c.name;
+		// Each vertex is within the tolerance of the fan's linear function,
+		// the fan interpolates vertices within it: twice the tolerance.
+		EXPECT_LE(m.worstError, 2.0 * 0.1 + 1e-5) << c.name;
+		if (c.motion == 0 && c.size.width > 100) {
+			// Affine motion: fans of up to 64 pixels, the margins as
+			// fans too; the per-pixel ring around the image (1.4% here)
+			// and the fan sides along it stay. Margins of 7 drawn per
+			// pixel would add 7% alone.
+			EXPECT_LT(double(m.triangles), 0.04 * 2.0 * full) << c.name;
+		}
+	}
+}
+
+} // namespace
+} // namespace timeslice::effects
