@@ -9,12 +9,14 @@
 //
 //   build/bench/render_bench [--quick] [--sizes 960x540,1920x1080]
 //                            [--images 2,3] [--seconds 1] [--output table.md]
+//                            [--pair A.png B.png] [--no-feather]
 //
 // The scene is synthetic, so the benchmark needs no files: textured views
 // with a smooth camera motion (pan, zoom, parallax) and rigid objects moving
 // across it (motion discontinuities, fold-overs). Fields from a real solve
 // are less smooth, so the simplified mesh keeps more triangles there: the
-// table's "tri %" column says how many were drawn.
+// table's "tri %" column says how many were drawn, and --pair adds a real
+// pair solved with the default preset.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -30,6 +32,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "timeslice/core/image_io.h"
+#include "timeslice/core/solver.h"
 #include "timeslice/effects/gl_context.h"
 #include "timeslice/effects/gl_renderer.h"
 #include "timeslice/effects/interpolation.h"
@@ -131,9 +135,37 @@ struct Row {
 	std::string size;
 	int images = 0;
 	std::string renderer;
+	std::string scene; ///< "" (synthetic) or " (pair)"
 	double trianglesPercent = 100.0;
 	double uploadMs = 0.0, drawMs = 0.0, readbackMs = 0.0;
 };
+
+/// Images \p a and \p b resized to \p size, with the default solver's
+/// fields both ways.
+core::Result<effects::BlendInput> realPair(const std::string &a, const std::string &b,
+                                           cv::Size size)
+{
+	auto first = core::readImage(a);
+	if (!first)
+		return std::unexpected(first.error());
+	auto second = core::readImage(b);
+	if (!second)
+		return std::unexpected(second.error());
+	cv::Mat imageA, imageB;
+	cv::resize(*first, imageA, size, 0, 0, cv::INTER_AREA);
+	cv::resize(*second, imageB, size, 0, 0, cv::INTER_AREA);
+	auto solver = core::CorrespondenceSolver::create(core::SolverOptions {});
+	if (!solver)
+		return std::unexpected(solver.error());
+	const auto start = Clock::now();
+	auto fields = (*solver)->solve(imageA, imageB);
+	if (!fields)
+		return std::unexpected(fields.error());
+	std::fprintf(stderr, "render_bench: solved the pair at %dx%d in %.0f ms\n", size.width,
+	             size.height, msSince(start));
+	return effects::pairInput(imageA, imageB, fields->flowAToB, fields->flowBToA,
+	                          fields->validA, fields->validB);
+}
 
 std::vector<float> weightsFor(int n)
 {
@@ -163,6 +195,12 @@ int main(int argc, char **argv)
 	app.add_flag("--quick", quick, "One small case (960x540, 2 images), 0.2 s: a smoke run");
 	app.add_flag("--no-cpu", noCpu, "Skip the CPU reference (e.g. at 4K on a GPU machine)");
 	app.add_flag("--no-feather", noFeather, "Render without feathering (both renderers)");
+	std::vector<std::string> pairFiles;
+	app.add_option("--pair", pairFiles,
+	               "Also a real pair A B, resized to each size and solved with the default "
+	               "preset (e.g. opencv-doc's rubberwhale1.png rubberwhale2.png): rows "
+	               "marked (pair)")
+	        ->expected(2);
 	CLI11_PARSE(app, argc, argv);
 	if (quick) {
 		sizesArg = "960x540";
@@ -209,69 +247,85 @@ int main(int argc, char **argv)
 	             cv::getNumThreads());
 
 	std::vector<Row> rows;
-	for (const cv::Size size : sizes)
-		for (int n : counts) {
-			const effects::BlendInput input = scene(size, n);
-			const std::vector<float> weights = weightsFor(n);
-			const std::string sizeName =
-			        std::to_string(size.width) + "x" + std::to_string(size.height);
-			cv::Mat reference;
-			if (!noCpu) {
-				Row row { sizeName, n, "cpu" };
-				row.drawMs = timeIt(
-				        [&] {
-					        auto out = effects::interpolateImages(
-					                input, weights, render);
-					        if (!out)
-						        std::fprintf(stderr, "cpu: %s\n",
-						                     out.error().message.c_str());
-					        else
-						        reference = *out;
-				        },
-				        seconds);
-				rows.push_back(row);
-			}
-			if (!context)
-				continue;
-			for (float tolerance :
-			     { effects::GlRendererOptions {}.meshTolerance, 0.0f }) {
-				effects::GlRendererOptions options;
-				options.meshTolerance = tolerance;
-				auto gl = effects::GlRenderer::create(options);
-				if (!gl) {
-					std::fprintf(stderr, "gl: %s\n",
-					             gl.error().message.c_str());
-					return 1;
-				}
-				Row row { sizeName, n, tolerance > 0.0f ? "gl" : "gl exact mesh" };
-				row.uploadMs = timeIt([&] { (void)(*gl)->setInput(input); }, 0.0);
-				std::size_t triangles = 0;
-				for (int i = 0; i < n; ++i)
-					triangles += (*gl)->triangleCount(i);
-				row.trianglesPercent =
-				        100.0 * double(triangles) /
-				        (2.0 * n * (size.width + 1) * (size.height + 1));
-				row.drawMs = timeIt(
-				        [&] {
-					        (void)(*gl)->draw(weights, render);
-					        (*gl)->finish();
-				        },
-				        seconds);
-				row.readbackMs =
-				        timeIt([&] { (void)(*gl)->readback(); }, seconds / 4);
-				auto out = (*gl)->readback();
-				if (out && !reference.empty()) {
-					cv::Mat diff;
-					cv::absdiff(*out, reference, diff);
-					std::fprintf(stderr,
-					             "%s %d images %s: mean |GL - CPU| %.4f grey "
-					             "levels\n",
-					             sizeName.c_str(), n, row.renderer.c_str(),
-					             cv::mean(diff.reshape(1))[0]);
-				}
-				rows.push_back(row);
-			}
+	// One blend: the CPU reference, then GL with the simplified and with the
+	// full mesh, each timed apart.
+	auto measure = [&](const std::string &sizeName, const std::string &scene,
+	                   const effects::BlendInput &input) -> bool {
+		const int n = int(input.images.size());
+		const cv::Size size = input.images.front().size();
+		const std::vector<float> weights = weightsFor(n);
+		cv::Mat reference;
+		if (!noCpu) {
+			Row row { sizeName, n, "cpu" + scene, scene };
+			row.drawMs = timeIt(
+			        [&] {
+				        auto out =
+				                effects::interpolateImages(input, weights, render);
+				        if (!out)
+					        std::fprintf(stderr, "cpu: %s\n",
+					                     out.error().message.c_str());
+				        else
+					        reference = *out;
+			        },
+			        seconds);
+			rows.push_back(row);
 		}
+		if (!context)
+			return true;
+		for (float tolerance : { effects::GlRendererOptions {}.meshTolerance, 0.0f }) {
+			effects::GlRendererOptions options;
+			options.meshTolerance = tolerance;
+			auto gl = effects::GlRenderer::create(options);
+			if (!gl) {
+				std::fprintf(stderr, "gl: %s\n", gl.error().message.c_str());
+				return false;
+			}
+			Row row { sizeName, n,
+				  (tolerance > 0.0f ? "gl" : "gl exact mesh") + scene };
+			row.uploadMs = timeIt([&] { (void)(*gl)->setInput(input); }, 0.0);
+			std::size_t triangles = 0;
+			for (int i = 0; i < n; ++i)
+				triangles += (*gl)->triangleCount(i);
+			row.trianglesPercent = 100.0 * double(triangles) /
+			                       (2.0 * n * (size.width + 1) * (size.height + 1));
+			row.drawMs = timeIt(
+			        [&] {
+				        (void)(*gl)->draw(weights, render);
+				        (*gl)->finish();
+			        },
+			        seconds);
+			row.readbackMs = timeIt([&] { (void)(*gl)->readback(); }, seconds / 4);
+			auto out = (*gl)->readback();
+			if (out && !reference.empty()) {
+				cv::Mat diff;
+				cv::absdiff(*out, reference, diff);
+				std::fprintf(stderr,
+				             "%s %d images %s: mean |GL - CPU| %.4f grey levels\n",
+				             sizeName.c_str(), n, row.renderer.c_str(),
+				             cv::mean(diff.reshape(1))[0]);
+			}
+			rows.push_back(row);
+		}
+		return true;
+	};
+
+	for (const cv::Size size : sizes) {
+		const std::string sizeName =
+		        std::to_string(size.width) + "x" + std::to_string(size.height);
+		for (int n : counts)
+			if (!measure(sizeName, "", scene(size, n)))
+				return 1;
+		if (!pairFiles.empty()) {
+			auto input = realPair(pairFiles[0], pairFiles[1], size);
+			if (!input) {
+				std::fprintf(stderr, "render_bench: %s\n",
+				             input.error().message.c_str());
+				return 1;
+			}
+			if (!measure(sizeName, " (pair)", *input))
+				return 1;
+		}
+	}
 
 	std::ostringstream table;
 	table << "GL: " << glName << "; CPU reference on " << cv::getNumThreads() << " threads\n\n";
@@ -281,7 +335,8 @@ int main(int argc, char **argv)
 	for (const Row &row : rows) {
 		double cpuMs = 0.0;
 		for (const Row &r : rows)
-			if (r.size == row.size && r.images == row.images && r.renderer == "cpu")
+			if (r.size == row.size && r.images == row.images && r.scene == row.scene &&
+			    r.renderer == "cpu" + r.scene)
 				cpuMs = r.drawMs;
 		char line[512];
 		std::snprintf(line, sizeof(line),
@@ -289,7 +344,7 @@ int main(int argc, char **argv)
 		              row.size.c_str(), row.images, row.renderer.c_str(),
 		              row.trianglesPercent, row.uploadMs, row.drawMs, 1000.0 / row.drawMs,
 		              row.readbackMs, 1000.0 / (row.drawMs + row.readbackMs),
-		              cpuMs > 0.0 && row.renderer != "cpu"
+		              cpuMs > 0.0 && row.renderer != "cpu" + row.scene
 		                      ? (std::to_string(cpuMs / (row.drawMs + row.readbackMs))
 		                                 .substr(0, 5) +
 		                         "x")

@@ -24,13 +24,13 @@ struct GlRendererOptions {
 	/// divergence within tolerance / 8, their confidence constant) are drawn
 	/// as a fan of a few triangles, merged in a quadtree up to maxBlockSize;
 	/// the output then moves by at most about the tolerance. On RubberWhale
-	/// with the default solver's fields 0.1 px keeps 42% of the triangles
-	/// and changes no pixel by more than 1 grey level (mean 0.008); on
+	/// with the default solver's fields 0.1 px keeps 22% of the triangles
+	/// and changes no pixel by more than 1 grey level (mean 0.012); on
 	/// smooth motion a few percent remain. Software GL (llvmpipe) spends
 	/// most of its time per triangle; GPUs gain at 4K.
 	float meshTolerance = 0.1f;
 	/// Smallest block of the simplification, pixels; even, 2 to 64.
-	int blockSize = 8;
+	int blockSize = 2;
 	/// Largest block: four affine blocks in a square are merged into one
 	/// while the larger one is affine too, up to this size; blockSize times
 	/// a power of two, at most 256. Larger triangles cost software GL less.
