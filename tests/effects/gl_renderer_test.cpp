@@ -465,16 +465,18 @@ TEST_F(GlTest, RejectsBadInput)
 	GlRendererOptions badMesh;
 	badMesh.blockSize = 3;
 	EXPECT_FALSE(GlRenderer::create(badMesh).has_value());
-	for (int maxBlock : { 4, 48, 512 }) {
+	for (int maxBlock : { 2, 48, 512 }) {
 		GlRendererOptions badTree;
-		badTree.maxBlockSize = maxBlock; // below 8, not 8 * 2^k, above 256
+		badTree.blockSize = 4;
+		badTree.maxBlockSize = maxBlock; // below 4, not 4 * 2^k, above 256
 		auto created = GlRenderer::create(badTree);
 		ASSERT_FALSE(created.has_value()) << maxBlock;
 		EXPECT_NE(created.error().message.find("maxBlockSize"), std::string::npos)
 		        << created.error().message;
 	}
 	GlRendererOptions oneLevel;
-	oneLevel.maxBlockSize = 8;
+	oneLevel.blockSize = 4;
+	oneLevel.maxBlockSize = 4;
 	EXPECT_TRUE(GlRenderer::create(oneLevel).has_value());
 }
 
