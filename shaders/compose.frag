@@ -3,15 +3,25 @@
 //
 // Blends the drawn layers (eq. 5.4-5.5 generalised): sum_k w_k c_k I_k over
 // sum_k w_k c_k, the layers added in order as the CPU reference adds them,
-// falling back to the un-warped blend sum_i w_i I_i(p) where no layer counts.
-// Each layer is the winning fragment of its mesh: colour (rgb / 255,
-// connectedness; RGBA16) and warped motion (RG32F, x = kUncovered where no
-// triangle covers the pixel). With feathering, a pixel is marked where a
-// layer's warped motion jumps by more than the threshold to a covered
-// 4-neighbour; the output then keeps the float colour (rgb / 255, RGBA16)
-// with the mark in alpha for feather.frag. Without, it is the 8-bit result
-// (ties to even).
+// falling back to the un-warped blend sum_k w_k I_k(p) where no layer
+// counts (images of weight 0 add nothing to either sum, so only the drawn
+// layers are bound). Each layer is the winning fragment of its mesh: colour
+// (rgb / 255, connectedness; RGBA16) and warped motion (RG32F, x = 1e30
+// where no triangle covers the pixel).
+//
+// The renderer compiles one program per LAYERS (1 to 4) and FEATHER
+// (defined or not), inserted after the #version line: software GL runs both
+// sides of a branch, so what a draw does not need is left out of its
+// program rather than skipped at run time. With FEATHER a pixel is marked
+// where a layer's warped motion jumps by more than the threshold to a
+// covered 4-neighbour, and the output is the float colour (rgb / 255,
+// RGBA16) with the mark in alpha for feather.frag; without, the 8-bit
+// result (ties to even).
 #version 330 core
+
+#ifndef LAYERS
+#define LAYERS 4
+#endif
 
 uniform sampler2D colour0;
 uniform sampler2D colour1;
@@ -25,13 +35,12 @@ uniform sampler2D image0;
 uniform sampler2D image1;
 uniform sampler2D image2;
 uniform sampler2D image3;
-uniform vec4 weights; // 0 for absent images; a layer is drawn iff its weight > 0
-uniform bool feather;
+uniform vec4 weights; // of the drawn layers, in order
 uniform float threshold2;
 
 layout(location = 0) out vec4 result;
 
-const float kCoveredBelow = 1.0e29; // the clear value of the warped targets is 1e30
+const float kCoveredBelow = 1.0e29;
 
 bool differs(sampler2D warped, vec2 motion, ivec2 q)
 {
@@ -52,11 +61,17 @@ void addLayer(sampler2D colour, sampler2D warped, float weight, ivec2 p, ivec2 s
 	float wc = weight * c.a;
 	if (wc > 0.0)
 		sum += vec4(wc * (255.0 * c.rgb), wc);
-	if (feather && !marked)
-		marked = (p.x > 0 && differs(warped, w, p + ivec2(-1, 0))) ||
-		         (p.x + 1 < size.x && differs(warped, w, p + ivec2(1, 0))) ||
-		         (p.y > 0 && differs(warped, w, p + ivec2(0, -1))) ||
-		         (p.y + 1 < size.y && differs(warped, w, p + ivec2(0, 1)));
+#ifdef FEATHER
+	marked = marked || (p.x > 0 && differs(warped, w, p + ivec2(-1, 0))) ||
+	         (p.x + 1 < size.x && differs(warped, w, p + ivec2(1, 0))) ||
+	         (p.y > 0 && differs(warped, w, p + ivec2(0, -1))) ||
+	         (p.y + 1 < size.y && differs(warped, w, p + ivec2(0, 1)));
+#endif
+}
+
+vec3 pixel(sampler2D image, ivec2 p)
+{
+	return roundEven(255.0 * texelFetch(image, p, 0).rgb);
 }
 
 void main()
@@ -65,27 +80,35 @@ void main()
 	ivec2 size = textureSize(warped0, 0);
 	vec4 sum = vec4(0.0);
 	bool marked = false;
-	if (weights.x > 0.0)
-		addLayer(colour0, warped0, weights.x, p, size, sum, marked);
-	if (weights.y > 0.0)
-		addLayer(colour1, warped1, weights.y, p, size, sum, marked);
-	if (weights.z > 0.0)
-		addLayer(colour2, warped2, weights.z, p, size, sum, marked);
-	if (weights.w > 0.0)
-		addLayer(colour3, warped3, weights.w, p, size, sum, marked);
+	addLayer(colour0, warped0, weights.x, p, size, sum, marked);
+#if LAYERS > 1
+	addLayer(colour1, warped1, weights.y, p, size, sum, marked);
+#endif
+#if LAYERS > 2
+	addLayer(colour2, warped2, weights.z, p, size, sum, marked);
+#endif
+#if LAYERS > 3
+	addLayer(colour3, warped3, weights.w, p, size, sum, marked);
+#endif
 	vec3 c;
 	if (sum.a > 0.0) {
 		c = sum.rgb * (1.0 / sum.a);
 	} else {
-		// Unnormalised first: the same floats as the CPU's sum.
-		c = weights.x * roundEven(255.0 * texelFetch(image0, p, 0).rgb);
-		c += weights.y * roundEven(255.0 * texelFetch(image1, p, 0).rgb);
-		if (weights.z > 0.0)
-			c += weights.z * roundEven(255.0 * texelFetch(image2, p, 0).rgb);
-		if (weights.w > 0.0)
-			c += weights.w * roundEven(255.0 * texelFetch(image3, p, 0).rgb);
+		c = weights.x * pixel(image0, p);
+#if LAYERS > 1
+		c += weights.y * pixel(image1, p);
+#endif
+#if LAYERS > 2
+		c += weights.z * pixel(image2, p);
+#endif
+#if LAYERS > 3
+		c += weights.w * pixel(image3, p);
+#endif
 	}
 	c = clamp(c, 0.0, 255.0);
-	result = feather ? vec4(c * (1.0 / 255.0), marked ? 1.0 : 0.0)
-	                 : vec4(roundEven(c) * (1.0 / 255.0), 1.0);
+#ifdef FEATHER
+	result = vec4(c * (1.0 / 255.0), marked ? 1.0 : 0.0);
+#else
+	result = vec4(roundEven(c) * (1.0 / 255.0), 1.0);
+#endif
 }

@@ -163,17 +163,29 @@ std::optional<core::Error> glFailure(const std::string &where)
 	return core::Error { core::ErrorCode::IoError, "GL renderer: " + where + ": " + errors };
 }
 
-core::Result<Shader> compileShader(GLenum type, const std::string &name)
+/// Compiles the embedded shader \p name with \p defines ("#define X 1\n"
+/// lines) after its #version line.
+core::Result<Shader> compileShader(GLenum type, const std::string &name,
+                                   const std::string &defines = {})
 {
 	const std::string_view source = shaderSource(name);
 	if (source.empty())
 		return core::makeError(core::ErrorCode::InvalidData,
 		                       "GL renderer: shader " + name +
 		                               " is not embedded in this build");
+	std::string text(source);
+	// The directive, not a mention of it in a comment: at a line start.
+	const std::size_t version = text.rfind("#version", 0) == 0 ? 0 : text.find("\n#version");
+	const std::size_t lineEnd =
+	        version == std::string::npos ? version : text.find('\n', version + 1);
+	if (lineEnd == std::string::npos)
+		return core::makeError(core::ErrorCode::InvalidData,
+		                       "GL renderer: shader " + name + " has no #version line");
+	text.insert(lineEnd + 1, defines);
 	Shader shader(glCreateShader(type));
-	const char *text = source.data();
-	const GLint length = GLint(source.size());
-	glShaderSource(shader.get(), 1, &text, &length);
+	const char *textData = text.data();
+	const GLint length = GLint(text.size());
+	glShaderSource(shader.get(), 1, &textData, &length);
 	glCompileShader(shader.get());
 	GLint ok = GL_FALSE;
 	glGetShaderiv(shader.get(), GL_COMPILE_STATUS, &ok);
@@ -189,12 +201,13 @@ core::Result<Shader> compileShader(GLenum type, const std::string &name)
 	return shader;
 }
 
-core::Result<Program> linkProgram(const std::string &vertex, const std::string &fragment)
+core::Result<Program> linkProgram(const std::string &vertex, const std::string &fragment,
+                                  const std::string &fragmentDefines = {})
 {
 	auto vs = compileShader(GL_VERTEX_SHADER, vertex);
 	if (!vs)
 		return std::unexpected(vs.error());
-	auto fs = compileShader(GL_FRAGMENT_SHADER, fragment);
+	auto fs = compileShader(GL_FRAGMENT_SHADER, fragment, fragmentDefines);
 	if (!fs)
 		return std::unexpected(fs.error());
 	Program program(glCreateProgram());
@@ -294,7 +307,10 @@ struct GlRenderer::Impl {
 	// differences apart; GL 4.5 has glClipControl.
 	bool clipControl = false;
 
-	Program mesh, compose, feather;
+	Program mesh, feather;
+	/// compose.frag for 1 to 4 drawn layers, without and with feathering:
+	/// composePrograms[2 * (layers - 1) + feather].
+	std::array<Program, 8> composePrograms;
 	VertexArray vertexArray;
 
 	// Input, kept on the host too: the field textures carry each field's
@@ -369,7 +385,6 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 	};
 	const Pass passes[] = {
 		{ &impl->mesh, "mesh.vert", "mesh.frag" },
-		{ &impl->compose, "fullscreen.vert", "compose.frag" },
 		{ &impl->feather, "fullscreen.vert", "feather.frag" },
 	};
 	for (const Pass &pass : passes) {
@@ -377,6 +392,14 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 		if (!program)
 			return std::unexpected(program.error());
 		*pass.program = std::move(*program);
+	}
+	for (std::size_t k = 0; k < impl->composePrograms.size(); ++k) {
+		const std::string defines = "#define LAYERS " + std::to_string(k / 2 + 1) + "\n" +
+		                            (k % 2 ? "#define FEATHER 1\n" : "");
+		auto program = linkProgram("fullscreen.vert", "compose.frag", defines);
+		if (!program)
+			return std::unexpected(program.error());
+		impl->composePrograms[k] = std::move(*program);
 	}
 	GLuint vao = 0;
 	glGenVertexArrays(1, &vao);
@@ -636,23 +659,29 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 	// 2. Blend all layers, fall back, mark; 3. feather and round.
 	glBindFramebuffer(GL_FRAMEBUFFER,
 	                  renderOptions.feather ? composedTarget.get() : outputTarget.get());
-	glUseProgram(compose.get());
+	std::size_t drawnLayers = 0;
 	float layerWeights[4] = { 0.0f, 0.0f, 0.0f, 0.0f };
-	for (std::size_t i = 0; i < 4; ++i) {
-		const std::string k = std::to_string(i);
-		// Absent layers and images: any bound texture, with weight 0.
-		const std::size_t bound = i < count ? i : 0;
-		bindTexture(GLuint(i), layerColour[bound].get());
-		bindTexture(GLuint(4 + i), layerWarped[bound].get());
-		bindTexture(GLuint(8 + i), images[bound].get());
-		glUniform1i(uniform(compose, ("colour" + k).c_str()), GLint(i));
-		glUniform1i(uniform(compose, ("warped" + k).c_str()), GLint(4 + i));
-		glUniform1i(uniform(compose, ("image" + k).c_str()), GLint(8 + i));
-		if (i < count)
-			layerWeights[i] = weights[i];
+	for (std::size_t i = 0; i < count; ++i) {
+		if (!(weights[i] > 0.0f))
+			continue;
+		const GLuint k = GLuint(drawnLayers);
+		bindTexture(k, layerColour[i].get());
+		bindTexture(4 + k, layerWarped[i].get());
+		bindTexture(8 + k, images[i].get());
+		layerWeights[drawnLayers++] = weights[i];
+	}
+	const Program &compose =
+	        composePrograms[2 * (drawnLayers - 1) + (renderOptions.feather ? 1 : 0)];
+	glUseProgram(compose.get());
+	for (GLint k = 0; k < 4; ++k) {
+		// Samplers a program with fewer layers lacks have location -1,
+		// which glUniform ignores.
+		const std::string n = std::to_string(k);
+		glUniform1i(uniform(compose, ("colour" + n).c_str()), k);
+		glUniform1i(uniform(compose, ("warped" + n).c_str()), 4 + k);
+		glUniform1i(uniform(compose, ("image" + n).c_str()), 8 + k);
 	}
 	glUniform4fv(uniform(compose, "weights"), 1, layerWeights);
-	glUniform1i(uniform(compose, "feather"), renderOptions.feather ? 1 : 0);
 	glUniform1f(uniform(compose, "threshold2"),
 	            renderOptions.featherThreshold * renderOptions.featherThreshold);
 	glDrawArrays(GL_TRIANGLES, 0, 3);
