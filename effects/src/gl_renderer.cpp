@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <new>
 #include <optional>
 #include <string>
@@ -45,10 +44,9 @@
  * or RGBA16 one, and as long on four fetches from an RGBA8 texture as on one
  * from the 3-byte integer format. Images are GL_RGBA8 textures filtered by
  * hand on their integer values, so colours are the same floats as on the
- * CPU. NaN never reaches the GPU:
- * pairInput() turns it into zero motion with zero confidence first, which is
- * what the CPU reference does with it, and BlendInput::check() and
- * renderLayers() reject it.
+ * CPU. NaN never reaches the GPU: pairInput() turns it into zero motion with
+ * zero confidence first, which is what the CPU reference does with it, and
+ * BlendInput::check() and renderLayers() reject it.
  */
 
 namespace timeslice::effects {
@@ -481,8 +479,7 @@ void GlRenderer::Impl::packFields(int radius)
 	// whose error is about 2 |div| times the divergence's: hence a tighter
 	// bound on div. The confidence must match exactly.
 	const float tolerance = options.meshTolerance;
-	const cv::Vec4f bounds(tolerance, tolerance, getenv("DIVTOL") ? 1.0f : tolerance / 8.0f,
-	                       0.0f);
+	const cv::Vec4f bounds(tolerance, tolerance, tolerance / 8.0f, 0.0f);
 	const cv::Mat noConfidence;
 	for (std::size_t i = 0; i < count; ++i) {
 		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];
