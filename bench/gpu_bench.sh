@@ -12,7 +12,8 @@
 # build-gpu/, checks that EGL reaches the GPU rather than Mesa's software
 # renderer, then runs 2-, 3- and 4-image blends at 960x540, 1920x1080 and
 # 3840x2160 (the CPU reference only up to 1080p: it is the peer, not the
-# subject). The targets: >= 240 fps at 1920x1080, >= 60 fps for a
+# subject), and opencv-doc's RubberWhale pair solved with the default preset
+# at the two smaller sizes. The targets: >= 240 fps at 1920x1080, >= 60 fps for a
 # 4-image blend at 3840x2160.
 set -euo pipefail
 
@@ -41,8 +42,14 @@ fi
 bench=$build/bench/render_bench
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-"$bench" --sizes 960x540,1920x1080 --images 2,3,4 --seconds 2 --output "$tmp/small.md" \
-	2>"$tmp/log"
+# A real pair too where opencv-doc is installed (scripts/setup.sh installs it).
+pair=()
+samples=/usr/share/doc/opencv-doc/examples/data
+if [[ -f $samples/rubberwhale1.png && -f $samples/rubberwhale2.png ]]; then
+	pair=(--pair "$samples/rubberwhale1.png" "$samples/rubberwhale2.png")
+fi
+"$bench" --sizes 960x540,1920x1080 --images 2,3,4 --seconds 2 "${pair[@]}" \
+	--output "$tmp/small.md" 2>"$tmp/log"
 cat "$tmp/log" >&2
 if grep -q "llvmpipe\|softpipe\|no GL" "$tmp/log"; then
 	echo "gpu_bench: EGL did not reach a GPU (see the GL line above); the numbers are" \
