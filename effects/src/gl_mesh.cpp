@@ -203,9 +203,9 @@ public:
 		markCorners(r.x0, r.y0, r.w, r.h);
 	}
 
-	/// Writes the cells in the order of their first quad, row-major, as
-	/// the CPU reference draws its quads (the first drawn of two equally
-	/// fast fragments wins).
+	/// Writes the cells sorted by their top-left quad, row-major: close to
+	/// the order in which the CPU reference draws its quads, which decides
+	/// between equally fast fragments (the first drawn wins).
 	void write()
 	{
 		std::stable_sort(cells_.begin(), cells_.end(), [](const Cell &a, const Cell &b) {
