@@ -41,53 +41,59 @@ struct Rect {
 	int x0, y0, w, h;
 };
 
-/// Interpolation of a value over the fan of four triangles from the centre
-/// vertex (w / 2, h / 2) of a block [0, w] x [0, h] (w, h even) to its
-/// corners, at local vertex (i, j). Each triangle is (corner a, corner b,
-/// centre); the value is linear in it.
-cv::Vec4f fanValue(int i, int j, int w, int h, const cv::Vec4f corner[4], const cv::Vec4f &centre)
+/// The fan of four triangles from the centre vertex (w / 2, h / 2) of a
+/// block [0, w] x [0, h] (w, h even) to its corners, as planes: each
+/// triangle (corner a, corner b, centre) interpolates linearly, so its value
+/// at offset r from the centre is centre + gx * r.x + gy * r.y.
+class Fan
 {
-	// corner: 0 = (0, 0), 1 = (w, 0), 2 = (w, h), 3 = (0, h).
-	const int rx = i - w / 2, ry = j - h / 2;
-	if (rx == 0 && ry == 0)
-		return centre;
-	// The diagonals split the block into four triangles: compare the
-	// offsets scaled by the other side, rx / (w / 2) against ry / (h / 2).
-	const long sx = long(rx) * h, sy = long(ry) * w;
-	int a, b;
-	if (-sy >= std::abs(sx)) {
-		a = 0, b = 1; // top
-	} else if (sx >= std::abs(sy)) {
-		a = 1, b = 2; // right
-	} else if (sy >= std::abs(sx)) {
-		a = 2, b = 3; // bottom
-	} else {
-		a = 3, b = 0; // left
+public:
+	Fan(int w, int h, const cv::Vec4f corner[4], const cv::Vec4f &centre)
+	    : w_(w), h_(h), centre_(centre)
+	{
+		// corner: 0 = (0, 0), 1 = (w, 0), 2 = (w, h), 3 = (0, h);
+		// triangle t spans corners t and t + 1 (top, right, bottom, left).
+		static const int cx[4] = { -1, 1, 1, -1 };
+		static const int cy[4] = { -1, -1, 1, 1 };
+		for (int t = 0; t < 4; ++t) {
+			const int a = t, b = (t + 1) % 4;
+			const double ax = cx[a] * (w / 2), ay = cy[a] * (h / 2);
+			const double bx = cx[b] * (w / 2), by = cy[b] * (h / 2);
+			const double det = ax * by - ay * bx;
+			for (int c = 0; c < 4; ++c) {
+				const double va = double(corner[a][c]) - centre[c];
+				const double vb = double(corner[b][c]) - centre[c];
+				gx_[t][c] = (by * va - ay * vb) / det;
+				gy_[t][c] = (ax * vb - bx * va) / det;
+			}
+		}
 	}
-	static const int cx[4] = { 0, 2, 2, 0 };
-	static const int cy[4] = { 0, 0, 2, 2 };
-	// p - m = la (A - m) + lb (B - m), solved by Cramer's rule.
-	const double ax = (cx[a] - 1) * (w / 2), ay = (cy[a] - 1) * (h / 2);
-	const double bx = (cx[b] - 1) * (w / 2), by = (cy[b] - 1) * (h / 2);
-	const double det = ax * by - ay * bx;
-	const double la = (rx * by - ry * bx) / det;
-	const double lb = (ax * ry - ay * rx) / det;
-	const double lm = 1.0 - la - lb;
-	cv::Vec4f out;
-	for (int c = 0; c < 4; ++c)
-		out[c] = float(la * corner[a][c] + lb * corner[b][c] + lm * centre[c]);
-	return out;
-}
 
-bool withinTolerance(const cv::Vec4f &d, const cv::Vec4f &tolerance)
-{
-	for (int c = 0; c < 4; ++c)
-		if (!(std::abs(d[c]) <= tolerance[c]))
-			return false;
-	return true;
-}
+	/// The interpolated value at local vertex (i, j).
+	cv::Vec4d at(int i, int j) const
+	{
+		const int rx = i - w_ / 2, ry = j - h_ / 2;
+		// The diagonals split the block: compare the offsets scaled by the
+		// other side, rx / (w / 2) against ry / (h / 2).
+		const long sx = long(rx) * h_, sy = long(ry) * w_;
+		const int t = -sy >= std::abs(sx)  ? 0
+		              : sx >= std::abs(sy) ? 1
+		              : sy >= std::abs(sx) ? 2
+		                                   : 3;
+		cv::Vec4d out;
+		for (int c = 0; c < 4; ++c)
+			out[c] = centre_[c] + gx_[t][c] * rx + gy_[t][c] * ry;
+		return out;
+	}
 
-/// Whether the block \p r (even sides) may be a fan.
+private:
+	int w_, h_;
+	cv::Vec4d centre_;
+	double gx_[4][4], gy_[4][4];
+};
+
+/// Whether the block \p r (even sides) may be a fan: every channel c at
+/// every vertex within tolerance[c] of the fan's interpolation.
 bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &tolerance)
 {
 	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
@@ -95,14 +101,15 @@ bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 			                      grid.field(k, r.x0 + r.w, r.y0),
 			                      grid.field(k, r.x0 + r.w, r.y0 + r.h),
 			                      grid.field(k, r.x0, r.y0 + r.h) };
-		const cv::Vec4f centre = grid.field(k, r.x0 + r.w / 2, r.y0 + r.h / 2);
+		const Fan fan(r.w, r.h, corner, grid.field(k, r.x0 + r.w / 2, r.y0 + r.h / 2));
 		for (int j = 0; j <= r.h; ++j)
-			for (int i = 0; i <= r.w; ++i)
-				if (!withinTolerance(
-				            grid.field(k, r.x0 + i, r.y0 + j) -
-				                    fanValue(i, j, r.w, r.h, corner, centre),
-				            tolerance))
-					return false;
+			for (int i = 0; i <= r.w; ++i) {
+				const cv::Vec4f v = grid.field(k, r.x0 + i, r.y0 + j);
+				const cv::Vec4d f = fan.at(i, j);
+				for (int c = 0; c < 4; ++c)
+					if (!(std::abs(double(v[c]) - f[c]) <= tolerance[c]))
+						return false;
+			}
 	}
 	return true;
 }
