@@ -399,6 +399,35 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 			return std::unexpected(program.error());
 		impl->composePrograms[k] = std::move(*program);
 	}
+	// Texture units never change: set once per program. Samplers a compose
+	// program with fewer layers lacks have location -1, which glUniform
+	// ignores.
+	auto units = [](const Program &program,
+	                std::initializer_list<std::pair<const char *, GLint>> samplers) {
+		glUseProgram(program.get());
+		for (const auto &[name, unit] : samplers)
+			glUniform1i(glGetUniformLocation(program.get(), name), unit);
+	};
+	units(impl->mesh, { { "field0", 0 },
+	                    { "field1", 1 },
+	                    { "field2", 2 },
+	                    { "confidence", 3 },
+	                    { "image", 4 } });
+	units(impl->feather, { { "colour", 0 } });
+	for (const Program &compose : impl->composePrograms)
+		units(compose, { { "colour0", 0 },
+		                 { "colour1", 1 },
+		                 { "colour2", 2 },
+		                 { "colour3", 3 },
+		                 { "warped0", 4 },
+		                 { "warped1", 5 },
+		                 { "warped2", 6 },
+		                 { "warped3", 7 },
+		                 { "image0", 8 },
+		                 { "image1", 9 },
+		                 { "image2", 10 },
+		                 { "image3", 11 } });
+	glUseProgram(0);
 	GLuint vao = 0;
 	glGenVertexArrays(1, &vao);
 	impl->vertexArray = VertexArray(vao);
@@ -601,11 +630,6 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 
 	// 1. Each drawn layer's warped mesh, faster in front.
 	glUseProgram(mesh.get());
-	glUniform1i(uniform(mesh, "field0"), 0);
-	glUniform1i(uniform(mesh, "field1"), 1);
-	glUniform1i(uniform(mesh, "field2"), 2);
-	glUniform1i(uniform(mesh, "confidence"), 3);
-	glUniform1i(uniform(mesh, "image"), 4);
 	glUniform2i(uniform(mesh, "size"), width, height);
 	glUniform1f(uniform(mesh, "minConnectedness"), renderOptions.minConnectedness);
 	glUniform1i(uniform(mesh, "zeroToOneDepth"), clipControl ? 1 : 0);
@@ -670,14 +694,6 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 	const Program &compose =
 	        composePrograms[2 * (drawnLayers - 1) + (renderOptions.feather ? 1 : 0)];
 	glUseProgram(compose.get());
-	for (GLint k = 0; k < 4; ++k) {
-		// Samplers a program with fewer layers lacks have location -1,
-		// which glUniform ignores.
-		const std::string n = std::to_string(k);
-		glUniform1i(uniform(compose, ("colour" + n).c_str()), k);
-		glUniform1i(uniform(compose, ("warped" + n).c_str()), 4 + k);
-		glUniform1i(uniform(compose, ("image" + n).c_str()), 8 + k);
-	}
 	glUniform4fv(uniform(compose, "weights"), 1, layerWeights);
 	glUniform1f(uniform(compose, "threshold2"),
 	            renderOptions.featherThreshold * renderOptions.featherThreshold);
@@ -686,7 +702,6 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 		glBindFramebuffer(GL_FRAMEBUFFER, outputTarget.get());
 		glUseProgram(feather.get());
 		bindTexture(0, composed.get());
-		glUniform1i(uniform(feather, "colour"), 0);
 		glDrawArrays(GL_TRIANGLES, 0, 3);
 	}
 

@@ -64,7 +64,7 @@ struct GlTimings {
 /// or later) and every call, the destructor included, must be made with that
 /// context current on the calling thread. draw() changes the framebuffer
 /// binding, viewport, program, textures and depth/blend state, and leaves
-/// framebuffer 0 bound.
+/// framebuffer 0 bound; create() leaves program 0 in use.
 class GlRenderer
 {
 public:
