@@ -114,6 +114,42 @@ bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 	return true;
 }
 
+/// Whether the strip \p r, one quad wide (w == 1) or high (h == 1), may be
+/// drawn as triangles between its two long sides alone: every channel c at
+/// every vertex of each side within tolerance[c] of the line between that
+/// side's ends, and the four corners within tolerance[c] of one plane (the
+/// bilinear term f00 + f11 - f10 - f01), so the triangles agree inside the
+/// strip too, which a strip across a motion discontinuity stretches.
+bool stripIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &tolerance)
+{
+	const bool vertical = r.w == 1;
+	const int length = vertical ? r.h : r.w;
+	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
+		// Side s (0: left or top, 1: right or bottom) at step i.
+		auto at = [&](int side, int i) {
+			return vertical ? grid.field(k, r.x0 + side, r.y0 + i)
+			                : grid.field(k, r.x0 + i, r.y0 + side);
+		};
+		const cv::Vec4f a0 = at(0, 0), a1 = at(0, length);
+		const cv::Vec4f b0 = at(1, 0), b1 = at(1, length);
+		for (int c = 0; c < 4; ++c)
+			if (!(std::abs(double(a0[c]) + b1[c] - a1[c] - b0[c]) <= tolerance[c]))
+				return false;
+		for (int side = 0; side < 2; ++side) {
+			const cv::Vec4f e0 = at(side, 0), e1 = at(side, length);
+			for (int i = 1; i < length; ++i) {
+				const double t = double(i) / length;
+				const cv::Vec4f v = at(side, i);
+				for (int c = 0; c < 4; ++c)
+					if (!(std::abs(double(v[c]) - ((1.0 - t) * e0[c] +
+					                               t * e1[c])) <= tolerance[c]))
+						return false;
+			}
+		}
+	}
+	return true;
+}
+
 /// The fan blocks of the simplified mesh: a quadtree over the blocks of the
 /// smallest size, each cell merged with its three siblings into their parent
 /// when all four are fans and the parent passes blockIsAffine() itself.
@@ -209,6 +245,13 @@ public:
 		cells_.push_back({ Cell::Fan, r });
 		markCorners(r.x0, r.y0, r.w, r.h);
 	}
+	/// A strip one quad wide or high (see stripIsAffine()).
+	void strip(const Rect &r)
+	{
+		cells_.push_back({ Cell::Strip, r });
+		markCorners(r.x0, r.y0, r.w, r.h);
+	}
+	bool marked(int vx, int vy) const { return corner_[grid_.index(vx, vy)] != 0; }
 
 	/// Writes the cells sorted by their top-left quad, row-major: close to
 	/// the order in which the CPU reference draws its quads, which decides
@@ -227,18 +270,20 @@ public:
 			case Cell::Fan:
 				writeFan(cell.rect);
 				break;
+			case Cell::Strip:
+				writeStrip(cell.rect);
+				break;
 			}
 		}
 	}
 
 private:
 	struct Cell {
-		enum Kind { Quads, Fan } kind;
+		enum Kind { Quads, Fan, Strip } kind;
 		Rect rect;
 	};
 
 	void mark(int vx, int vy) { corner_[grid_.index(vx, vy)] = 1; }
-	bool marked(int vx, int vy) const { return corner_[grid_.index(vx, vy)] != 0; }
 	void markCorners(int x0, int y0, int w, int h)
 	{
 		mark(x0, y0);
@@ -281,6 +326,44 @@ private:
 			push(centre, boundary_[k], boundary_[(k + 1) % boundary_.size()]);
 	}
 
+	void writeStrip(const Rect &r)
+	{
+		// The marked vertices of each long side, in order; then a zipper
+		// between them. On a tie the far side advances first, so a single
+		// quad gets the reference's diagonal (v00, v11).
+		const bool vertical = r.w == 1;
+		const int length = vertical ? r.h : r.w;
+		auto vertex = [&](int side, int i) {
+			return vertical ? std::pair(r.x0 + side, r.y0 + i)
+			                : std::pair(r.x0 + i, r.y0 + side);
+		};
+		std::vector<int> steps[2];
+		for (int side = 0; side < 2; ++side)
+			for (int i = 0; i <= length; ++i) {
+				const auto [vx, vy] = vertex(side, i);
+				if (i == 0 || i == length || marked(vx, vy))
+					steps[side].push_back(i);
+			}
+		auto index = [&](int side, int i) {
+			const auto [vx, vy] = vertex(side, i);
+			return grid_.index(vx, vy);
+		};
+		std::size_t a = 0, b = 0;
+		while (a + 1 < steps[0].size() || b + 1 < steps[1].size()) {
+			const bool advanceB =
+			        b + 1 < steps[1].size() &&
+			        (a + 1 == steps[0].size() || steps[1][b + 1] <= steps[0][a + 1]);
+			const uint32_t va = index(0, steps[0][a]), vb = index(1, steps[1][b]);
+			if (advanceB) {
+				push(va, vb, index(1, steps[1][b + 1]));
+				++b;
+			} else {
+				push(va, vb, index(0, steps[0][a + 1]));
+				++a;
+			}
+		}
+	}
+
 	const VertexGrid &grid_;
 	std::vector<uint32_t> &out_;
 	std::vector<uint8_t> corner_;
@@ -307,17 +390,9 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	const int b = blockSize;
 	maxBlockSize = std::max(maxBlockSize, b);
 
-	// The ring of quads around the image, whose outer vertices repeat the
-	// border pixels (so are never affine with the inside), is drawn per
-	// pixel.
-	mesh.quads({ 0, 0, quadCols, 1 });
-	mesh.quads({ 0, quadRows - 1, quadCols, 1 });
-	mesh.quads({ 0, 1, 1, quadRows - 2 });
-	mesh.quads({ quadCols - 1, 1, 1, quadRows - 2 });
-
 	// Inside the ring: blocks from pixel (0, 0) on, in a quadtree; the
 	// margin left over right and below as blocks of its even width or
-	// height, and a last odd column and row per pixel.
+	// height, and a last odd column and row.
 	const int innerCols = quadCols - 2, innerRows = quadRows - 2;
 	const int blockCols = std::max(innerCols / b, 0);
 	const int blockRows = std::max(innerRows / b, 0);
@@ -326,13 +401,41 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	const int marginW = (innerCols - blockCols * b) & ~1;
 	const int marginH = (innerRows - blockRows * b) & ~1;
 	const int oddX = marginX + marginW, oddY = marginY + marginH;
+	// A strip one quad wide or high where it is affine, else its quads.
+	auto stripOrQuads = [&](const Rect &r) {
+		if (r.w <= 0 || r.h <= 0)
+			return;
+		if (stripIsAffine(grid, r, tolerance))
+			mesh.strip(r);
+		else
+			mesh.quads(r);
+	};
+	// A block that is no fan (a motion discontinuity or a curve crosses
+	// it): its columns or its rows as strips, whichever has more affine
+	// ones; a strip across a straight discontinuity is affine where the
+	// jump stays constant along it. Per pixel where neither has any.
+	auto notFan = [&](const Rect &r) {
+		int columns = 0, rows = 0;
+		for (int i = 0; i < r.w; ++i)
+			columns += stripIsAffine(grid, { r.x0 + i, r.y0, 1, r.h }, tolerance);
+		for (int j = 0; j < r.h; ++j)
+			rows += stripIsAffine(grid, { r.x0, r.y0 + j, r.w, 1 }, tolerance);
+		if (columns == 0 && rows == 0)
+			mesh.quads(r);
+		else if (columns >= rows)
+			for (int i = 0; i < r.w; ++i)
+				stripOrQuads({ r.x0 + i, r.y0, 1, r.h });
+		else
+			for (int j = 0; j < r.h; ++j)
+				stripOrQuads({ r.x0, r.y0 + j, r.w, 1 });
+	};
 	auto block = [&](const Rect &r) {
 		if (r.w < 2 || r.h < 2)
 			mesh.quads(r);
 		else if (blockIsAffine(grid, r, tolerance))
 			mesh.fan(r);
 		else
-			mesh.quads(r);
+			notFan(r);
 	};
 	for (int by = 0; by <= blockRows; ++by) {
 		const int y0 = 1 + by * b;
@@ -344,16 +447,76 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 			if (by == blockRows) {
 				block({ x0, y0, b, h });
 			} else if (tree.fine(bx, by)) {
-				mesh.quads({ x0, y0, b, b });
+				notFan({ x0, y0, b, b });
 			} else if (const int size = tree.fanAt(bx, by)) {
 				mesh.fan({ x0, y0, size, size });
 			}
 		}
 		if (marginW > 0)
 			block({ marginX, y0, marginW, h });
-		mesh.quads({ oddX, y0, quadCols - 1 - oddX, h });
+		stripOrQuads({ oddX, y0, quadCols - 1 - oddX, h });
 	}
-	mesh.quads({ 1, oddY, innerCols, quadRows - 1 - oddY });
+
+	// Last the lines one quad wide along the inside's cells, cut where
+	// those cells have corners on them (so they add few vertices to the
+	// cells' sides) into the longest affine strips: the odd row, and the
+	// ring around the image, whose outer vertices repeat the border
+	// pixels, so a ring strip is affine wherever the border is.
+	auto line = [&](const Rect &r, const cv::Vec4f &lineTolerance) {
+		const bool vertical = r.w == 1;
+		const int length = vertical ? r.h : r.w;
+		if (r.w <= 0 || r.h <= 0)
+			return;
+		auto piece = [&](int from, int to) {
+			return vertical ? Rect { r.x0, r.y0 + from, 1, to - from }
+			                : Rect { r.x0 + from, r.y0, to - from, 1 };
+		};
+		auto cornerAt = [&](int i) {
+			if (i == length)
+				return true;
+			return vertical ? mesh.marked(r.x0, r.y0 + i) ||
+			                          mesh.marked(r.x0 + 1, r.y0 + i)
+			                : mesh.marked(r.x0 + i, r.y0) ||
+			                          mesh.marked(r.x0 + i, r.y0 + 1);
+		};
+		constexpr int kLongest = 256;
+		for (int from = 0; from < length;) {
+			int end = 0; // the longest affine strip from `from` found so far
+			int first = 0; // the first corner after `from`
+			for (int to = from + 1; to <= std::min(length, from + kLongest); ++to) {
+				if (!cornerAt(to))
+					continue;
+				if (first == 0)
+					first = to;
+				if (!stripIsAffine(grid, piece(from, to), lineTolerance))
+					break;
+				end = to;
+			}
+			if (end > 0) {
+				mesh.strip(piece(from, end));
+				from = end;
+			} else {
+				const int to =
+				        first > 0 ? first : std::min(length, from + kLongest);
+				mesh.quads(piece(from, to));
+				from = to;
+			}
+		}
+	};
+	line({ 1, oddY, innerCols, quadRows - 1 - oddY }, tolerance);
+	// The ring's outer side is the mesh's border: where it moves, pixel
+	// centres near it change from covered to not (another layer's colour or
+	// none), so its motion must be linear to well below the renderer's
+	// 1/256 pixel, not within the tolerance.
+	const cv::Vec4f ringTolerance(1.0f / 1024.0f, 1.0f / 1024.0f, tolerance[2], tolerance[3]);
+	mesh.quads({ 0, 0, 1, 1 });
+	mesh.quads({ quadCols - 1, 0, 1, 1 });
+	mesh.quads({ 0, quadRows - 1, 1, 1 });
+	mesh.quads({ quadCols - 1, quadRows - 1, 1, 1 });
+	line({ 1, 0, quadCols - 2, 1 }, ringTolerance);
+	line({ 1, quadRows - 1, quadCols - 2, 1 }, ringTolerance);
+	line({ 0, 1, 1, quadRows - 2 }, ringTolerance);
+	line({ quadCols - 1, 1, 1, quadRows - 2 }, ringTolerance);
 	mesh.write();
 	return out;
 }

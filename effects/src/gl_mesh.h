@@ -28,12 +28,17 @@ namespace timeslice::effects {
 /// Four such blocks in a 2 x 2 square are merged into one of twice the size
 /// if it passes the same test, and so on up to \p maxBlockSize (a quadtree).
 /// A fan's side takes every vertex on it that is a corner of a cell beyond
-/// it (a pixel quad or a smaller fan), so the mesh stays watertight (every
-/// edge is shared by exactly two triangles or lies on the outer border) and
-/// the top-left rule still covers each pixel centre once. The margin right
-/// and below that whole blocks leave is cut into blocks of its even width or
-/// height, tested the same way, and a last odd column or row. The ring of
-/// quads around the image is always per pixel.
+/// it (a pixel quad, a strip or a smaller fan), so the mesh stays watertight
+/// (every edge is shared by exactly two triangles or lies on the outer
+/// border) and the top-left rule still covers each pixel centre once. A
+/// smallest block that is no fan is cut into strips one quad wide (its
+/// columns or its rows), each drawn as the triangles between the marked
+/// vertices of its two long sides where both sides are linear and its
+/// corners lie on one plane, within tolerance[c] (a strip across a straight
+/// motion discontinuity), else per pixel. The margin right and below that whole blocks leave is cut
+/// into blocks of its even width or height, tested the same way, and a last odd column and row as
+/// strips. The ring of quads around the image is cut into strips too, at the corners of the cells
+/// inside it, but its motion must be linear to 1/1024 pixel: its outer side is the mesh's border.
 /// \param[in] attributes CV_32FC4 of size W x H, finite: what the vertex
 ///            shader interpolates, or what it combines linearly (the
 ///            fields, with weights summing to at most 1, so the bounds hold

@@ -3,13 +3,15 @@
 //
 // The simplified mesh of the GL renderer (effects/src/gl_mesh.cpp), checked
 // in the vertex grid without GL: it must tile the padded grid exactly
-// (watertight, no overlap) and interpolate every grid vertex it covers
-// within the tolerance, for image sizes with and without margins, across a
-// motion discontinuity and on smooth motion where the quadtree merges.
+// (watertight, no overlap) and interpolate the grid within the tolerance of
+// the per-pixel mesh (at every vertex and half-pixel step it covers), for
+// image sizes with and without margins, across motion discontinuities and on
+// smooth motion where the quadtree merges.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -38,7 +40,7 @@ struct MeshCheck {
 	double area = 0.0; ///< sum of the triangles' areas in the vertex grid
 	int badEdges = 0; ///< edges not shared by exactly two triangles (one on the border)
 	int degenerate = 0; ///< triangles of zero area
-	double worstError = 0.0; ///< largest |interpolated - true| of u, v at a covered vertex
+	double worstError = 0.0; ///< largest |u, v - the per-pixel mesh's| at half-pixel steps
 };
 
 MeshCheck check(const std::vector<uint32_t> &indices, const cv::Mat &field)
@@ -66,25 +68,43 @@ MeshCheck check(const std::vector<uint32_t> &indices, const cv::Mat &field)
 			continue;
 		}
 		result.area += std::abs(det) / 2.0;
+		// Every vertex and every midpoint of a quad's sides and diagonal
+		// (half-pixel steps) inside the triangle, against the per-pixel
+		// mesh's interpolation there: a strip across a discontinuity is
+		// stretched, so its inside counts as much as its vertices.
 		const int x0 = std::min({ x[0], x[1], x[2] }), x1 = std::max({ x[0], x[1], x[2] });
 		const int y0 = std::min({ y[0], y[1], y[2] }), y1 = std::max({ y[0], y[1], y[2] });
-		for (int py = y0; py <= y1; ++py)
-			for (int px = x0; px <= x1; ++px) {
-				const double l1 = (double(px - x[0]) * (y[2] - y[0]) -
-				                   double(x[2] - x[0]) * (py - y[0])) /
+		for (int hy = 2 * y0; hy <= 2 * y1; ++hy)
+			for (int hx = 2 * x0; hx <= 2 * x1; ++hx) {
+				const double px = hx / 2.0, py = hy / 2.0;
+				const double l1 = ((px - x[0]) * (y[2] - y[0]) -
+				                   (x[2] - x[0]) * (py - y[0])) /
 				                  det;
-				const double l2 = (double(x[1] - x[0]) * (py - y[0]) -
-				                   double(px - x[0]) * (y[1] - y[0])) /
+				const double l2 = ((x[1] - x[0]) * (py - y[0]) -
+				                   (px - x[0]) * (y[1] - y[0])) /
 				                  det;
 				const double l0 = 1.0 - l1 - l2;
 				if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9)
 					continue;
+				// The reference quad's triangle: (v00, v10, v11) where
+				// fx >= fy, else (v00, v11, v01).
+				const int qx = std::min(hx / 2, cols - 2),
+				          qy = std::min(hy / 2, rows - 2);
+				const double fx = px - qx, fy = py - qy;
 				for (int c = 0; c < 2; ++c) {
 					const double v = l0 * value(x[0], y[0])[c] +
 					                 l1 * value(x[1], y[1])[c] +
 					                 l2 * value(x[2], y[2])[c];
-					result.worstError = std::max(
-					        result.worstError, std::abs(v - value(px, py)[c]));
+					const double v00 = value(qx, qy)[c],
+					             v11 = value(qx + 1, qy + 1)[c];
+					const double want =
+					        fx >= fy
+					                ? v00 + fx * (value(qx + 1, qy)[c] - v00) +
+					                          fy * (v11 - value(qx + 1, qy)[c])
+					                : v00 + fy * (value(qx, qy + 1)[c] - v00) +
+					                          fx * (v11 - value(qx, qy + 1)[c]);
+					result.worstError =
+					        std::max(result.worstError, std::abs(v - want));
 				}
 			}
 	}
@@ -129,7 +149,8 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 	struct Case {
 		const char *name;
 		cv::Size size;
-		int motion; // 0 affine, 1 a discontinuity, 2 smooth but curved
+		int motion; // 0 affine, 1 a discontinuity, 2 smooth but curved, 3 a
+		            // discontinuity whose jump changes along it (shear)
 	};
 	// 331 x 251: quads between pixels 330 x 250, margins 2 (blocks of 8);
 	// 336 x 256: margins 7 (an even strip of 6 and an odd column).
@@ -138,6 +159,7 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 		{ "affine, margins 7", cv::Size(336, 256), 0 },
 		{ "discontinuity", cv::Size(336, 256), 1 },
 		{ "curved", cv::Size(331, 256), 2 },
+		{ "sheared discontinuity", cv::Size(331, 251), 3 },
 		{ "smaller than a block", cv::Size(6, 5), 0 },
 	};
 	for (const Case &c : cases) {
@@ -147,31 +169,46 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 				return cv::Vec2f(0.02f * x + 1.5f, -0.01f * y + 0.003f * x);
 			case 1:
 				return cv::Vec2f(x > 150 && y > 60 && y < 170 ? 6.0f : 0.5f, 0.0f);
-			default:
+			case 2:
 				return cv::Vec2f(3.0f * std::sin(0.02f * x),
 				                 2.0f * std::cos(0.03f * y));
+			default:
+				return x > 150 ? cv::Vec2f(-4.0f, 1.0f)
+				               : cv::Vec2f(0.5f + 0.5f * y, 0.02f * x);
 			}
 		});
 		const std::vector<cv::Mat> fields { field };
-		const std::vector<uint32_t> indices =
-		        meshIndices(c.size.width, c.size.height, fields, kTolerance, 8, 64);
-		const MeshCheck m = check(indices, field);
-		const double full = double(c.size.width + 1) * (c.size.height + 1);
-		std::printf("%s: %zu triangles (%.1f%% of the per-pixel mesh), worst error %.4f\n",
-		            c.name, m.triangles, 100.0 * double(m.triangles) / (2.0 * full),
-		            m.worstError);
-		EXPECT_EQ(m.degenerate, 0) << c.name;
-		EXPECT_EQ(m.badEdges, 0) << c.name;
-		EXPECT_DOUBLE_EQ(m.area, full) << c.name;
-		// Each vertex is within the tolerance of the fan's linear function,
-		// the fan interpolates vertices within it: twice the tolerance.
-		EXPECT_LE(m.worstError, 2.0 * 0.1 + 1e-5) << c.name;
-		if (c.motion == 0 && c.size.width > 100) {
-			// Affine motion: fans of up to 64 pixels, the margins as
-			// fans too; the per-pixel ring around the image (1.4% here)
-			// and the fan sides along it stay. Margins of 7 drawn per
-			// pixel would add 7% alone.
-			EXPECT_LT(double(m.triangles), 0.04 * 2.0 * full) << c.name;
+		for (const int blockSize : { 2, 8 }) {
+			const std::vector<uint32_t> indices = meshIndices(
+			        c.size.width, c.size.height, fields, kTolerance, blockSize, 64);
+			const MeshCheck m = check(indices, field);
+			const double full = double(c.size.width + 1) * (c.size.height + 1);
+			const double share = double(m.triangles) / (2.0 * full);
+			std::printf("%s, blocks of %d: %zu triangles (%.1f%% of the per-pixel "
+			            "mesh), worst error %.4f\n",
+			            c.name, blockSize, m.triangles, 100.0 * share, m.worstError);
+			const std::string name =
+			        std::string(c.name) + ", blocks of " + std::to_string(blockSize);
+			EXPECT_EQ(m.degenerate, 0) << name;
+			EXPECT_EQ(m.badEdges, 0) << name;
+			EXPECT_DOUBLE_EQ(m.area, full) << name;
+			// Each vertex is within the tolerance of its cell's linear
+			// function, which interpolates the grid within it: twice the
+			// tolerance.
+			EXPECT_LE(m.worstError, 2.0 * 0.1 + 1e-5) << name;
+			if (c.motion == 0 && c.size.width > 100) {
+				// Affine motion: fans of up to 64 pixels, the margins
+				// and the ring around the image as fans and strips too
+				// (the ring per pixel would add 1.4% here, margins of 7
+				// per pixel 7%).
+				EXPECT_LT(share, 0.02) << name;
+			}
+			if (c.motion == 1) {
+				// A straight jump: strips one pixel wide across it and
+				// beside it (per-pixel quads there instead: 4.4% with
+				// blocks of 2, 5.8% with blocks of 8).
+				EXPECT_LT(share, blockSize == 2 ? 0.04 : 0.025) << name;
+			}
 		}
 	}
 }
