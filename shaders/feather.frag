@@ -18,29 +18,15 @@ void main()
 	ivec2 size = textureSize(colour, 0);
 	ivec2 p = ivec2(gl_FragCoord.xy);
 	// Four bilinear samples at the corners of pixel p (integer texel
-	// corners, so the weights are 1/2 x 1/2) each average the marks of a 2x2
-	// block: together they cover the 3x3 neighbourhood (clamped to the
-	// image) and are non-zero iff a mark is in it.
+	// corners, so the weights are 1/2 x 1/2) each average a 2x2 block:
+	// together they weigh the 3x3 neighbourhood (clamped to the image) by
+	// [1 2 1] x [1 2 1] / 16, the low-pass itself, and their marks (alpha)
+	// are non-zero iff a mark is in it. Both sides of a branch cost the
+	// same on software GL, so the low-pass is always computed.
 	vec2 texel = 1.0 / vec2(size);
 	vec2 corner = vec2(p) * texel;
-	float marked = texture(colour, corner).a + texture(colour, corner + vec2(texel.x, 0.0)).a +
-	               texture(colour, corner + vec2(0.0, texel.y)).a +
-	               texture(colour, corner + texel).a;
-	vec3 c;
-	if (marked > 0.0) {
-		int xm = max(p.x - 1, 0), xp = min(p.x + 1, size.x - 1);
-		int ym = max(p.y - 1, 0), yp = min(p.y + 1, size.y - 1);
-		vec3 top = texelFetch(colour, ivec2(xm, ym), 0).rgb +
-		           2.0 * texelFetch(colour, ivec2(p.x, ym), 0).rgb +
-		           texelFetch(colour, ivec2(xp, ym), 0).rgb;
-		vec3 mid = texelFetch(colour, ivec2(xm, p.y), 0).rgb +
-		           2.0 * texelFetch(colour, p, 0).rgb + texelFetch(colour, ivec2(xp, p.y), 0).rgb;
-		vec3 bottom = texelFetch(colour, ivec2(xm, yp), 0).rgb +
-		              2.0 * texelFetch(colour, ivec2(p.x, yp), 0).rgb +
-		              texelFetch(colour, ivec2(xp, yp), 0).rgb;
-		c = (top + 2.0 * mid + bottom) * (1.0 / 16.0);
-	} else {
-		c = texelFetch(colour, p, 0).rgb;
-	}
+	vec4 sum = texture(colour, corner) + texture(colour, corner + vec2(texel.x, 0.0)) +
+	           texture(colour, corner + vec2(0.0, texel.y)) + texture(colour, corner + texel);
+	vec3 c = sum.a > 0.0 ? sum.rgb * 0.25 : texelFetch(colour, p, 0).rgb;
 	result = vec4(roundEven(clamp(255.0 * c, 0.0, 255.0)) * (1.0 / 255.0), 1.0);
 }
