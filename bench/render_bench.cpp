@@ -195,6 +195,12 @@ int main(int argc, char **argv)
 	app.add_flag("--quick", quick, "One small case (960x540, 2 images), 0.2 s: a smoke run");
 	app.add_flag("--no-cpu", noCpu, "Skip the CPU reference (e.g. at 4K on a GPU machine)");
 	app.add_flag("--no-feather", noFeather, "Render without feathering (both renderers)");
+	float tolerance = effects::GlRendererOptions {}.meshTolerance;
+	app.add_option("--tolerance", tolerance,
+	               "The simplified mesh's tolerance (GlRendererOptions::meshTolerance): "
+	               "larger draws fewer triangles and departs further from the CPU reference")
+	        ->capture_default_str()
+	        ->check(CLI::PositiveNumber);
 	std::vector<std::string> pairFiles;
 	app.add_option("--pair", pairFiles,
 	               "Also a real pair A B, resized to each size and solved with the default "
@@ -272,16 +278,16 @@ int main(int argc, char **argv)
 		}
 		if (!context)
 			return true;
-		for (float tolerance : { effects::GlRendererOptions {}.meshTolerance, 0.0f }) {
+		for (float meshTolerance : { tolerance, 0.0f }) {
 			effects::GlRendererOptions options;
-			options.meshTolerance = tolerance;
+			options.meshTolerance = meshTolerance;
 			auto gl = effects::GlRenderer::create(options);
 			if (!gl) {
 				std::fprintf(stderr, "gl: %s\n", gl.error().message.c_str());
 				return false;
 			}
 			Row row { sizeName, n,
-				  (tolerance > 0.0f ? "gl" : "gl exact mesh") + scene };
+				  (meshTolerance > 0.0f ? "gl" : "gl exact mesh") + scene };
 			row.uploadMs = timeIt([&] { (void)(*gl)->setInput(input); }, 0.0);
 			std::size_t triangles = 0;
 			for (int i = 0; i < n; ++i)
@@ -299,10 +305,13 @@ int main(int argc, char **argv)
 			if (out && !reference.empty()) {
 				cv::Mat diff;
 				cv::absdiff(*out, reference, diff);
+				double worst = 0.0;
+				cv::minMaxLoc(diff.reshape(1), nullptr, &worst);
 				std::fprintf(stderr,
-				             "%s %d images %s: mean |GL - CPU| %.4f grey levels\n",
+				             "%s %d images %s: |GL - CPU| mean %.4f, max %.0f grey "
+				             "levels\n",
 				             sizeName.c_str(), n, row.renderer.c_str(),
-				             cv::mean(diff.reshape(1))[0]);
+				             cv::mean(diff.reshape(1))[0], worst);
 			}
 			rows.push_back(row);
 		}
@@ -328,7 +337,8 @@ int main(int argc, char **argv)
 	}
 
 	std::ostringstream table;
-	table << "GL: " << glName << "; CPU reference on " << cv::getNumThreads() << " threads\n\n";
+	table << "GL: " << glName << "; CPU reference on " << cv::getNumThreads()
+	      << " threads; mesh tolerance " << tolerance << "\n\n";
 	table << "| size | images | renderer | tri % | upload ms | draw ms | draw fps | readback "
 	         "ms | fps with readback | vs CPU |\n";
 	table << "|---|---|---|---|---|---|---|---|---|---|\n";
