@@ -200,7 +200,7 @@ int main(int argc, char **argv)
 	               "The simplified mesh's tolerance (GlRendererOptions::meshTolerance): "
 	               "larger draws fewer triangles and departs further from the CPU reference")
 	        ->capture_default_str()
-	        ->check(CLI::PositiveNumber);
+	        ->check(CLI::Range(0.0f, 1.0f));
 	std::vector<std::string> pairFiles;
 	app.add_option("--pair", pairFiles,
 	               "Also a real pair A B, resized to each size and solved with the default "
