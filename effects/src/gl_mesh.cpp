@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 
 namespace timeslice::effects {
 namespace {
@@ -92,10 +93,56 @@ private:
 	double gx_[4][4], gy_[4][4];
 };
 
-/// Whether the block \p r (even sides) may be a fan: every channel c at
-/// every vertex within tolerance[c] of the fan's interpolation.
+/// How one field's vertices in a cell stray from the cell's interpolation:
+/// the largest deviation per channel, and the divergence's range and size,
+/// which bound the error of the connectedness the renderer interpolates.
+class Deviation
+{
+public:
+	explicit Deviation(const cv::Vec4f &tolerance) : tolerance_(tolerance) {}
+
+	/// Adds a vertex's \p value against the cell's \p interpolated one;
+	/// false once the cell is out of tolerance.
+	bool add(const cv::Vec4f &value, const cv::Vec4d &interpolated)
+	{
+		for (int c = 0; c < 4; ++c)
+			worst_[c] =
+			        std::max(worst_[c], std::abs(double(value[c]) - interpolated[c]));
+		divMin_ = std::min(divMin_, double(value[2]));
+		divMax_ = std::max(divMax_, double(value[2]));
+		return within();
+	}
+
+private:
+	/// u, v and the confidence within their tolerances; the connectedness
+	/// c = 1 - div^2 (before clamping, which only shrinks differences),
+	/// computed per vertex and interpolated over the cell, within
+	/// tolerance[2] of each vertex's own: off by at most 2 M d + d^2 where
+	/// the divergence is off by d and |div| <= M, plus R^2 / 4 for
+	/// interpolating a square over a range R of the divergence.
+	bool within() const
+	{
+		if (!(worst_[0] <= tolerance_[0] && worst_[1] <= tolerance_[1] &&
+		      worst_[3] <= tolerance_[3]))
+			return false;
+		const double m = std::max(std::abs(divMin_), std::abs(divMax_));
+		const double d = worst_[2], range = divMax_ - divMin_;
+		return 2.0 * m * d + d * d + range * range / 4.0 <= tolerance_[2];
+	}
+
+	cv::Vec4f tolerance_;
+	double worst_[4] = { 0.0, 0.0, 0.0, 0.0 };
+	double divMin_ = std::numeric_limits<double>::infinity();
+	double divMax_ = -std::numeric_limits<double>::infinity();
+};
+
+/// Whether the block \p r (even sides) may be a fan: its vertices within
+/// the tolerances of the fan's interpolation (see Deviation).
 bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &tolerance)
 {
+	// One deviation over all fields: the bounds then hold for any
+	// combination of them with weights summing to at most 1.
+	Deviation deviation(tolerance);
 	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
 		const cv::Vec4f corner[4] = { grid.field(k, r.x0, r.y0),
 			                      grid.field(k, r.x0 + r.w, r.y0),
@@ -103,27 +150,24 @@ bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 			                      grid.field(k, r.x0, r.y0 + r.h) };
 		const Fan fan(r.w, r.h, corner, grid.field(k, r.x0 + r.w / 2, r.y0 + r.h / 2));
 		for (int j = 0; j <= r.h; ++j)
-			for (int i = 0; i <= r.w; ++i) {
-				const cv::Vec4f v = grid.field(k, r.x0 + i, r.y0 + j);
-				const cv::Vec4d f = fan.at(i, j);
-				for (int c = 0; c < 4; ++c)
-					if (!(std::abs(double(v[c]) - f[c]) <= tolerance[c]))
-						return false;
-			}
+			for (int i = 0; i <= r.w; ++i)
+				if (!deviation.add(grid.field(k, r.x0 + i, r.y0 + j), fan.at(i, j)))
+					return false;
 	}
 	return true;
 }
 
 /// Whether the strip \p r, one quad wide (w == 1) or high (h == 1), may be
-/// drawn as triangles between its two long sides alone: every channel c at
-/// every vertex of each side within tolerance[c] of the line between that
-/// side's ends, and the four corners within tolerance[c] of one plane (the
-/// bilinear term f00 + f11 - f10 - f01), so the triangles agree inside the
-/// strip too, which a strip across a motion discontinuity stretches.
+/// drawn as triangles between its two long sides alone: the vertices of each
+/// side within the tolerances of the line between that side's ends, and the
+/// four corners of one plane (the bilinear term f00 + f11 - f10 - f01 counts
+/// as a deviation), so the triangles agree inside the strip too, which a
+/// strip across a motion discontinuity stretches.
 bool stripIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &tolerance)
 {
 	const bool vertical = r.w == 1;
 	const int length = vertical ? r.h : r.w;
+	Deviation deviation(tolerance); // over all fields, as blockIsAffine()
 	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
 		// Side s (0: left or top, 1: right or bottom) at step i.
 		auto at = [&](int side, int i) {
@@ -132,18 +176,14 @@ bool stripIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 		};
 		const cv::Vec4f a0 = at(0, 0), a1 = at(0, length);
 		const cv::Vec4f b0 = at(1, 0), b1 = at(1, length);
-		for (int c = 0; c < 4; ++c)
-			if (!(std::abs(double(a0[c]) + b1[c] - a1[c] - b0[c]) <= tolerance[c]))
-				return false;
+		if (!deviation.add(a1, cv::Vec4d(a0) + cv::Vec4d(b1) - cv::Vec4d(b0)))
+			return false;
 		for (int side = 0; side < 2; ++side) {
-			const cv::Vec4f e0 = at(side, 0), e1 = at(side, length);
-			for (int i = 1; i < length; ++i) {
+			const cv::Vec4d e0 = side == 0 ? a0 : b0, e1 = side == 0 ? a1 : b1;
+			for (int i = 0; i <= length; ++i) {
 				const double t = double(i) / length;
-				const cv::Vec4f v = at(side, i);
-				for (int c = 0; c < 4; ++c)
-					if (!(std::abs(double(v[c]) - ((1.0 - t) * e0[c] +
-					                               t * e1[c])) <= tolerance[c]))
-						return false;
+				if (!deviation.add(at(side, i), (1.0 - t) * e0 + t * e1))
+					return false;
 			}
 		}
 	}

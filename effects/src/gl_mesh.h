@@ -20,11 +20,16 @@ namespace timeslice::effects {
 /// With tolerance[0] <= 0 this is exactly the reference mesh: every quad split
 /// along its v00-v11 diagonal, T0 = (v00, v10, v11) before T1 = (v00, v11,
 /// v01), quads row-major. Otherwise the quads between image pixels are cut
-/// into blocks of \p blockSize x \p blockSize; a block where every channel c
-/// of every attribute image, at every vertex, differs from its interpolation
-/// over a fan of triangles from the block's centre vertex to its corners by
-/// at most tolerance[c] is drawn as that fan, so the renderer's interpolated
-/// vertex attributes stay within the tolerances of the per-pixel mesh's.
+/// into blocks of \p blockSize x \p blockSize; a block where, for every
+/// attribute image at every vertex, u, v and the confidence differ from their
+/// interpolation over a fan of triangles from the block's centre vertex to
+/// its corners by at most tolerance[0], [1] and [3], and the connectedness
+/// 1 - div^2 that the renderer computes at the fan's vertices and
+/// interpolates differs from the vertex's own by at most tolerance[2]
+/// (bounded from the divergence's deviation d, size M and range R as
+/// 2 M d + d^2 + R^2 / 4), is drawn as that fan, so the renderer's
+/// interpolated vertex attributes stay within the tolerances of the
+/// per-pixel mesh's.
 /// Four such blocks in a 2 x 2 square are merged into one of twice the size
 /// if it passes the same test, and so on up to \p maxBlockSize (a quadtree).
 /// A fan's side takes every vertex on it that is a corner of a cell beyond
@@ -39,10 +44,10 @@ namespace timeslice::effects {
 /// into blocks of its even width or height, tested the same way, and a last odd column and row as
 /// strips. The ring of quads around the image is cut into strips too, at the corners of the cells
 /// inside it, but its motion must be linear to 1/1024 pixel: its outer side is the mesh's border.
-/// \param[in] attributes CV_32FC4 of size W x H, finite: what the vertex
-///            shader interpolates, or what it combines linearly (the
-///            fields, with weights summing to at most 1, so the bounds hold
-///            for the combination too).
+/// \param[in] attributes CV_32FC4 of size W x H, finite: (u, v, div,
+///            confidence), what the vertex shader interpolates, or what it
+///            combines linearly (the fields, with weights summing to at most
+///            1, so the bounds hold for the combination too).
 /// \param[in] blockSize Even, >= 2: the smallest fan.
 /// \param[in] maxBlockSize blockSize times a power of two: the largest fan.
 std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> attributes,

@@ -504,11 +504,12 @@ cv::Mat packField(const cv::Mat &field, const cv::Mat &confidence, int radius)
 void GlRenderer::Impl::packFields(int radius)
 {
 	const auto start = Clock::now();
-	// The vertex shader interpolates u, v (pixels) and the connectedness,
-	// whose error is about 2 |div| times the divergence's: hence a tighter
-	// bound on div. The confidence must match exactly.
+	// The vertex shader interpolates u, v (pixels) and the connectedness
+	// (a weight in [0, 1], from the divergence: bounded by meshIndices() in
+	// those terms), each within its bound of the per-pixel mesh's at every
+	// vertex; the confidence must match exactly.
 	const float tolerance = options.meshTolerance;
-	const cv::Vec4f bounds(tolerance, tolerance, tolerance / 8.0f, 0.0f);
+	const cv::Vec4f bounds(tolerance, tolerance, tolerance / 16.0f, 0.0f);
 	const cv::Mat noConfidence;
 	for (std::size_t i = 0; i < count; ++i) {
 		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];

@@ -23,16 +23,62 @@
 namespace timeslice::effects {
 namespace {
 
-/// (u, v, div, confidence) per pixel from \p motion(x, y).
-template <typename Motion> cv::Mat attributes(cv::Size size, Motion motion)
+/// (u, v, div, confidence) per pixel from \p motion(x, y) and
+/// \p divergence(x, y) (0 by default).
+template <typename Motion>
+cv::Mat attributes(
+        cv::Size size, Motion motion, float (*divergence)(int, int) = [](int, int) { return 0.0f; })
 {
 	cv::Mat m(size, CV_32FC4);
 	for (int y = 0; y < size.height; ++y)
 		for (int x = 0; x < size.width; ++x) {
 			const cv::Vec2f d = motion(x, y);
-			m.at<cv::Vec4f>(y, x) = cv::Vec4f(d[0], d[1], 0.0f, 1.0f);
+			m.at<cv::Vec4f>(y, x) = cv::Vec4f(d[0], d[1], divergence(x, y), 1.0f);
 		}
 	return m;
+}
+
+/// The largest difference, over the grid vertices inside the mesh's
+/// triangles, between the connectedness 1 - div^2 (clamped to [0, 1]) that
+/// the renderer computes at the triangle's vertices and interpolates, and
+/// the vertex's own, which the per-pixel mesh draws.
+double worstConnectedness(const std::vector<uint32_t> &indices, const cv::Mat &field)
+{
+	const int cols = field.cols + 2;
+	auto connectedness = [&](int vx, int vy) {
+		const float div = field.at<cv::Vec4f>(std::clamp(vy - 1, 0, field.rows - 1),
+		                                      std::clamp(vx - 1, 0, field.cols - 1))[2];
+		return std::clamp(1.0 - double(div) * div, 0.0, 1.0);
+	};
+	double worst = 0.0;
+	for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+		int x[3], y[3];
+		for (int e = 0; e < 3; ++e) {
+			x[e] = int(indices[t + e] % uint32_t(cols));
+			y[e] = int(indices[t + e] / uint32_t(cols));
+		}
+		const double det =
+		        double(x[1] - x[0]) * (y[2] - y[0]) - double(x[2] - x[0]) * (y[1] - y[0]);
+		for (int py = std::min({ y[0], y[1], y[2] }); py <= std::max({ y[0], y[1], y[2] });
+		     ++py)
+			for (int px = std::min({ x[0], x[1], x[2] });
+			     px <= std::max({ x[0], x[1], x[2] }); ++px) {
+				const double l1 = (double(px - x[0]) * (y[2] - y[0]) -
+				                   double(x[2] - x[0]) * (py - y[0])) /
+				                  det;
+				const double l2 = (double(x[1] - x[0]) * (py - y[0]) -
+				                   double(px - x[0]) * (y[1] - y[0])) /
+				                  det;
+				const double l0 = 1.0 - l1 - l2;
+				if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9)
+					continue;
+				const double c = l0 * connectedness(x[0], y[0]) +
+				                 l1 * connectedness(x[1], y[1]) +
+				                 l2 * connectedness(x[2], y[2]);
+				worst = std::max(worst, std::abs(c - connectedness(px, py)));
+			}
+	}
+	return worst;
 }
 
 struct MeshCheck {
@@ -121,7 +167,8 @@ MeshCheck check(const std::vector<uint32_t> &indices, const cv::Mat &field)
 	return result;
 }
 
-const cv::Vec4f kTolerance(0.1f, 0.1f, 0.0125f, 0.0f);
+// As the renderer's default: 0.1 px, the connectedness within 0.1 / 16.
+const cv::Vec4f kTolerance(0.1f, 0.1f, 0.1f / 16.0f, 0.0f);
 
 TEST(GlMesh, ZeroToleranceIsThePerPixelMesh)
 {
@@ -210,6 +257,35 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 				EXPECT_LT(share, blockSize == 2 ? 0.04 : 0.025) << name;
 			}
 		}
+	}
+}
+
+TEST(GlMesh, ConnectednessStaysWithinItsTolerance)
+{
+	// Affine motion, so only the divergence limits the cells: near 0 on the
+	// left (where the connectedness hardly changes with it), strong and
+	// curved on the right.
+	const cv::Size size(331, 251);
+	const cv::Mat field = attributes(
+	        size, [](int x, int y) { return cv::Vec2f(0.01f * x, 0.02f * y); },
+	        [](int x, int y) {
+		        return x < 120 ? 0.01f * std::sin(0.05f * y)
+		                       : 0.6f * std::sin(0.03f * x) * std::cos(0.02f * y);
+	        });
+	const std::vector<cv::Mat> fields { field };
+	for (const int blockSize : { 2, 8 }) {
+		const std::vector<uint32_t> indices =
+		        meshIndices(size.width, size.height, fields, kTolerance, blockSize, 64);
+		const double worst = worstConnectedness(indices, field);
+		const double share =
+		        double(indices.size() / 3) / (2.0 * (size.width + 1) * (size.height + 1));
+		std::printf(
+		        "blocks of %d: %.1f%% of the triangles, worst connectedness error %.5f\n",
+		        blockSize, 100.0 * share, worst);
+		// Within the tolerance at every vertex of a cell; a fan's side
+		// takes its neighbours' corners too, which may double it.
+		EXPECT_LE(worst, 2.0 * kTolerance[2]) << "blocks of " << blockSize;
+		EXPECT_LT(share, 0.08) << "blocks of " << blockSize;
 	}
 }
 

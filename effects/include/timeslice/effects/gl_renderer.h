@@ -20,14 +20,16 @@ namespace timeslice::effects {
 struct GlRendererOptions {
 	/// Mesh simplification, pixels. 0 draws the full per-pixel mesh of the
 	/// CPU reference, triangle for triangle. > 0: blocks of blockSize x
-	/// blockSize pixels whose fields are affine within this tolerance (their
-	/// divergence within tolerance / 8, their confidence constant) are drawn
-	/// as a fan of a few triangles, merged in a quadtree up to maxBlockSize;
-	/// the output then moves by at most about the tolerance. On RubberWhale
-	/// with the default solver's fields 0.1 px keeps 22% of the triangles
-	/// and changes no pixel by more than 1 grey level (mean 0.012); on
-	/// smooth motion a few percent remain. Software GL (llvmpipe) spends
-	/// most of its time per triangle; GPUs gain at 4K.
+	/// blockSize pixels whose fields are affine within this tolerance (the
+	/// connectedness they give within tolerance / 16, their confidence
+	/// constant) are drawn as a fan of a few triangles, merged in a quadtree
+	/// up to maxBlockSize, and strips one pixel wide across straight motion
+	/// discontinuities as a few long triangles; the output then moves by at
+	/// most about the tolerance. On RubberWhale with the default solver's
+	/// fields 0.1 px keeps 13% of the triangles and changes no pixel by more
+	/// than 2 grey levels (mean 0.02); on smooth motion a few percent
+	/// remain. Software GL (llvmpipe) spends much of its time per triangle;
+	/// GPUs gain at 4K.
 	float meshTolerance = 0.1f;
 	/// Smallest block of the simplification, pixels; even, 2 to 64.
 	int blockSize = 2;
