@@ -178,6 +178,13 @@ bool stripIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 		const cv::Vec4f b0 = at(1, 0), b1 = at(1, length);
 		if (!deviation.add(a1, cv::Vec4d(a0) + cv::Vec4d(b1) - cv::Vec4d(b0)))
 			return false;
+		// No fold: at any weight up to 1 the far side stays at least half
+		// a pixel beyond the near one. A folded strip's two surfaces meet
+		// where their depths cross, which its long triangles would move.
+		const int across = vertical ? 0 : 1;
+		for (int i = 0; i <= length; ++i)
+			if (!(at(1, i)[across] - at(0, i)[across] >= -0.5f))
+				return false;
 		for (int side = 0; side < 2; ++side) {
 			const cv::Vec4d e0 = side == 0 ? a0 : b0, e1 = side == 0 ? a1 : b1;
 			for (int i = 0; i <= length; ++i) {
@@ -186,6 +193,21 @@ bool stripIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 					return false;
 			}
 		}
+	}
+	return true;
+}
+
+/// Whether u and v are the same at every vertex of \p r in every field.
+bool motionIsConstant(const VertexGrid &grid, const Rect &r)
+{
+	for (std::size_t k = 0; k < grid.fieldCount(); ++k) {
+		const cv::Vec4f first = grid.field(k, r.x0, r.y0);
+		for (int j = 0; j <= r.h; ++j)
+			for (int i = 0; i <= r.w; ++i) {
+				const cv::Vec4f v = grid.field(k, r.x0 + i, r.y0 + j);
+				if (v[0] != first[0] || v[1] != first[1])
+					return false;
+			}
 	}
 	return true;
 }
@@ -452,8 +474,9 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	};
 	// A block that is no fan (a motion discontinuity or a curve crosses
 	// it): its columns or its rows as strips, whichever has more affine
-	// ones; a strip across a straight discontinuity is affine where the
-	// jump stays constant along it. Per pixel where neither has any.
+	// ones; a strip across a straight discontinuity that tears is affine
+	// where the jump stays constant along it. Per pixel where neither has
+	// any.
 	auto notFan = [&](const Rect &r) {
 		int columns = 0, rows = 0;
 		for (int i = 0; i < r.w; ++i)
@@ -500,9 +523,9 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	// Last the lines one quad wide along the inside's cells, cut where
 	// those cells have corners on them (so they add few vertices to the
 	// cells' sides) into the longest affine strips: the odd row, and the
-	// ring around the image, whose outer vertices repeat the border
-	// pixels, so a ring strip is affine wherever the border is.
-	auto line = [&](const Rect &r, const cv::Vec4f &lineTolerance) {
+	// ring around the image (below), whose outer vertices repeat the
+	// border pixels.
+	auto line = [&](const Rect &r, bool ring) {
 		const bool vertical = r.w == 1;
 		const int length = vertical ? r.h : r.w;
 		if (r.w <= 0 || r.h <= 0)
@@ -528,7 +551,8 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 					continue;
 				if (first == 0)
 					first = to;
-				if (!stripIsAffine(grid, piece(from, to), lineTolerance))
+				if (!stripIsAffine(grid, piece(from, to), tolerance) ||
+				    (ring && !motionIsConstant(grid, piece(from, to))))
 					break;
 				end = to;
 			}
@@ -543,20 +567,20 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 			}
 		}
 	};
-	line({ 1, oddY, innerCols, quadRows - 1 - oddY }, tolerance);
+	line({ 1, oddY, innerCols, quadRows - 1 - oddY }, false);
 	// The ring's outer side is the mesh's border: where it moves, pixel
 	// centres near it change from covered to not (another layer's colour or
-	// none), so its motion must be linear to well below the renderer's
-	// 1/256 pixel, not within the tolerance.
-	const cv::Vec4f ringTolerance(1.0f / 1024.0f, 1.0f / 1024.0f, tolerance[2], tolerance[3]);
+	// none). The renderer snaps each vertex to 1/256 pixel, which a long
+	// edge does not follow unless the motion is the same all along it (a
+	// still border, or no field at all).
 	mesh.quads({ 0, 0, 1, 1 });
 	mesh.quads({ quadCols - 1, 0, 1, 1 });
 	mesh.quads({ 0, quadRows - 1, 1, 1 });
 	mesh.quads({ quadCols - 1, quadRows - 1, 1, 1 });
-	line({ 1, 0, quadCols - 2, 1 }, ringTolerance);
-	line({ 1, quadRows - 1, quadCols - 2, 1 }, ringTolerance);
-	line({ 0, 1, 1, quadRows - 2 }, ringTolerance);
-	line({ quadCols - 1, 1, 1, quadRows - 2 }, ringTolerance);
+	line({ 1, 0, quadCols - 2, 1 }, true);
+	line({ 1, quadRows - 1, quadCols - 2, 1 }, true);
+	line({ 0, 1, 1, quadRows - 2 }, true);
+	line({ quadCols - 1, 1, 1, quadRows - 2 }, true);
 	mesh.write();
 	return out;
 }

@@ -38,12 +38,16 @@ namespace timeslice::effects {
 /// border) and the top-left rule still covers each pixel centre once. A
 /// smallest block that is no fan is cut into strips one quad wide (its
 /// columns or its rows), each drawn as the triangles between the marked
-/// vertices of its two long sides where both sides are linear and its
-/// corners lie on one plane, within tolerance[c] (a strip across a straight
-/// motion discontinuity), else per pixel. The margin right and below that whole blocks leave is cut
-/// into blocks of its even width or height, tested the same way, and a last odd column and row as
-/// strips. The ring of quads around the image is cut into strips too, at the corners of the cells
-/// inside it, but its motion must be linear to 1/1024 pixel: its outer side is the mesh's border.
+/// vertices of its two long sides where both sides are linear, its corners
+/// lie on one plane (as above) and it cannot fold (at any weight its far
+/// side stays half a pixel beyond the near one): a strip across a straight
+/// motion discontinuity that tears. Otherwise per pixel. The margin right
+/// and below that whole blocks leave is cut into blocks of its even width or
+/// height, tested the same way, and a last odd column and row as strips. The
+/// ring of quads around the image is cut into strips where the motion is
+/// constant along it (its outer side is the mesh's border, and the renderer
+/// snaps every vertex to 1/256 pixel, which a long edge only follows then),
+/// else per pixel.
 /// \param[in] attributes CV_32FC4 of size W x H, finite: (u, v, div,
 ///            confidence), what the vertex shader interpolates, or what it
 ///            combines linearly (the fields, with weights summing to at most

@@ -196,8 +196,11 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 	struct Case {
 		const char *name;
 		cv::Size size;
-		int motion; // 0 affine, 1 a discontinuity, 2 smooth but curved, 3 a
-		            // discontinuity whose jump changes along it (shear)
+		// 0 affine, 1 a discontinuity that tears (the far side moves away),
+		// 2 smooth but curved, 3 a tearing discontinuity whose jump changes
+		// along it (shear), 4 one that folds (the near side moves over the
+		// far one), 5 a translation.
+		int motion;
 	};
 	// 331 x 251: quads between pixels 330 x 250, margins 2 (blocks of 8);
 	// 336 x 256: margins 7 (an even strip of 6 and an odd column).
@@ -207,6 +210,8 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 		{ "discontinuity", cv::Size(336, 256), 1 },
 		{ "curved", cv::Size(331, 256), 2 },
 		{ "sheared discontinuity", cv::Size(331, 251), 3 },
+		{ "folding discontinuity", cv::Size(331, 251), 4 },
+		{ "translation", cv::Size(331, 251), 5 },
 		{ "smaller than a block", cv::Size(6, 5), 0 },
 	};
 	for (const Case &c : cases) {
@@ -219,9 +224,13 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 			case 2:
 				return cv::Vec2f(3.0f * std::sin(0.02f * x),
 				                 2.0f * std::cos(0.03f * y));
-			default:
-				return x > 150 ? cv::Vec2f(-4.0f, 1.0f)
+			case 3:
+				return x > 150 ? cv::Vec2f(130.0f, 1.0f)
 				               : cv::Vec2f(0.5f + 0.5f * y, 0.02f * x);
+			case 4:
+				return cv::Vec2f(x > 150 ? 0.5f : 6.0f, 0.0f);
+			default:
+				return cv::Vec2f(2.5f, -1.25f);
 			}
 		});
 		const std::vector<cv::Mat> fields { field };
@@ -245,9 +254,13 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 			EXPECT_LE(m.worstError, 2.0 * 0.1 + 1e-5) << name;
 			if (c.motion == 0 && c.size.width > 100) {
 				// Affine motion: fans of up to 64 pixels, the margins
-				// and the ring around the image as fans and strips too
-				// (the ring per pixel would add 1.4% here, margins of 7
-				// per pixel 7%).
+				// as fans and strips too; the ring around the image
+				// stays per pixel (1.4% here), as its motion is not
+				// constant. Margins of 7 per pixel would add 7%.
+				EXPECT_LT(share, 0.04) << name;
+			}
+			if (c.motion == 5) {
+				// Constant motion: the ring as strips too.
 				EXPECT_LT(share, 0.02) << name;
 			}
 			if (c.motion == 1) {
@@ -255,6 +268,24 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 				// beside it (per-pixel quads there instead: 4.4% with
 				// blocks of 2, 5.8% with blocks of 8).
 				EXPECT_LT(share, blockSize == 2 ? 0.04 : 0.025) << name;
+			}
+			if (c.motion == 4) {
+				// No strip across a fold: every triangle with vertices
+				// on both sides of the jump (vertex columns 151 and
+				// 152) spans one row at most.
+				int long_ = 0;
+				const uint32_t cols = uint32_t(c.size.width + 2);
+				for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+					uint32_t x0 = cols, x1 = 0, y0 = ~0u, y1 = 0;
+					for (int e = 0; e < 3; ++e) {
+						x0 = std::min(x0, indices[t + e] % cols);
+						x1 = std::max(x1, indices[t + e] % cols);
+						y0 = std::min(y0, indices[t + e] / cols);
+						y1 = std::max(y1, indices[t + e] / cols);
+					}
+					long_ += x0 <= 151 && x1 >= 152 && y1 - y0 > 1;
+				}
+				EXPECT_EQ(long_, 0) << name;
 			}
 		}
 	}
