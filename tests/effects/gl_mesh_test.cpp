@@ -263,6 +263,26 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 				// Constant motion: the ring as strips too.
 				EXPECT_LT(share, 0.02) << name;
 			}
+			if (c.motion == 0) {
+				// Motion that changes along the border: the ring per
+				// pixel, every triangle on the outer side one quad
+				// long.
+				const int cols = c.size.width + 2, rows = c.size.height + 2;
+				int long_ = 0;
+				for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+					int x0 = cols, x1 = 0, y0 = rows, y1 = 0;
+					for (int e = 0; e < 3; ++e) {
+						const int x = int(indices[t + e] % uint32_t(cols));
+						const int y = int(indices[t + e] / uint32_t(cols));
+						x0 = std::min(x0, x), x1 = std::max(x1, x);
+						y0 = std::min(y0, y), y1 = std::max(y1, y);
+					}
+					const bool outer = x0 == 0 || y0 == 0 || x1 == cols - 1 ||
+					                   y1 == rows - 1;
+					long_ += outer && (x1 - x0 > 1 || y1 - y0 > 1);
+				}
+				EXPECT_EQ(long_, 0) << name;
+			}
 			if (c.motion == 1) {
 				// A straight jump: strips one pixel wide across it and
 				// beside it (per-pixel quads there instead: 4.4% with

@@ -337,6 +337,52 @@ DiskScene diskScene()
 	return scene;
 }
 
+TEST_F(GlTest, SimplifiedMeshAgreesPixelForPixelAtTearsAndFolds)
+{
+	// A background that pans and zooms, and rectangles moving faster in
+	// both directions: straight discontinuities that tear on one side of
+	// each rectangle and fold on the other, and a border that moves. The
+	// simplified mesh (strips across tears, fans elsewhere) may move the
+	// output by about its tolerance, so no pixel by more than a few grey
+	// levels, not just on average.
+	const cv::Size size(480, 272);
+	const cv::Mat a = texturedImage(size, 80, 0);
+	cv::Mat background(size, CV_32FC2);
+	for (int y = 0; y < size.height; ++y)
+		for (int x = 0; x < size.width; ++x)
+			background.at<cv::Vec2f>(y, x) =
+			        cv::Vec2f(3.0f + 0.01f * (x - 240), -1.0f + 0.01f * (y - 136));
+	cv::Mat ab = background.clone(), ba = background * -1.0;
+	const cv::Rect boxes[] = { { 60, 50, 120, 90 }, { 300, 140, 110, 80 } };
+	const cv::Vec2f motion[] = { { 9.0f, 2.0f }, { -7.0f, -3.0f } };
+	cv::Mat b = a.clone();
+	for (int k = 0; k < 2; ++k) {
+		ab(boxes[k]).setTo(cv::Scalar(motion[k][0], motion[k][1]));
+		const cv::Rect moved = boxes[k] + cv::Point(int(motion[k][0]), int(motion[k][1]));
+		ba(moved).setTo(cv::Scalar(-motion[k][0], -motion[k][1]));
+		a(boxes[k]).copyTo(b(moved));
+	}
+	BlendInput input;
+	input.images = { a, b };
+	input.fields = { { cv::Mat(), ab }, { ba, cv::Mat() } };
+	auto gl = renderer();
+	ASSERT_TRUE(gl);
+	ASSERT_TRUE(gl->setInput(input).has_value());
+	for (float alpha : { 0.3f, 0.5f, 0.8f }) {
+		const float weights[] = { 1.0f - alpha, alpha };
+		auto cpu = interpolateImages(input, weights);
+		ASSERT_TRUE(cpu.has_value()) << cpu.error().message;
+		auto out = gl->render(weights);
+		ASSERT_TRUE(out.has_value()) << out.error().message;
+		const Difference d = compare(*cpu, *out);
+		std::printf("tears and folds, alpha %.1f: mean %.4f p99 %.0f max %.0f "
+		            "(triangles %zu + %zu of %d each)\n",
+		            alpha, d.mean, d.p99, d.max, gl->triangleCount(0), gl->triangleCount(1),
+		            2 * (size.width + 1) * (size.height + 1));
+		EXPECT_LE(d.max, 3.0) << "alpha " << alpha;
+	}
+}
+
 /// Sum of squared Laplacian responses inside \p mask: how jagged the edges are.
 double edgeEnergy(const cv::Mat &image, const cv::Mat &mask)
 {
