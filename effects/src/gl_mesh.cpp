@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <utility>
 
 namespace timeslice::effects {
 namespace {
@@ -93,9 +94,10 @@ private:
 	double gx_[4][4], gy_[4][4];
 };
 
-/// How one field's vertices in a cell stray from the cell's interpolation:
-/// the largest deviation per channel, and the divergence's range and size,
-/// which bound the error of the connectedness the renderer interpolates.
+/// How a cell's vertices (in each of its fields) stray from the cell's
+/// interpolation: the largest deviation per channel, and the divergence's
+/// range and size, which bound the error of the connectedness the renderer
+/// interpolates.
 class Deviation
 {
 public:

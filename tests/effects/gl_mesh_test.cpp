@@ -38,6 +38,27 @@ cv::Mat attributes(
 	return m;
 }
 
+/// Calls \p f(px, py, l0, l1, l2) at every point of the grid refined by
+/// \p steps per quad inside the triangle (x, y) (of determinant \p det, not
+/// zero), with its barycentric coordinates.
+template <typename F>
+void forEachPointIn(const int (&x)[3], const int (&y)[3], double det, int steps, F f)
+{
+	const int x0 = std::min({ x[0], x[1], x[2] }), x1 = std::max({ x[0], x[1], x[2] });
+	const int y0 = std::min({ y[0], y[1], y[2] }), y1 = std::max({ y[0], y[1], y[2] });
+	for (int hy = steps * y0; hy <= steps * y1; ++hy)
+		for (int hx = steps * x0; hx <= steps * x1; ++hx) {
+			const double px = double(hx) / steps, py = double(hy) / steps;
+			const double l1 =
+			        ((px - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (py - y[0])) / det;
+			const double l2 =
+			        ((x[1] - x[0]) * (py - y[0]) - (px - x[0]) * (y[1] - y[0])) / det;
+			const double l0 = 1.0 - l1 - l2;
+			if (l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9)
+				f(px, py, l0, l1, l2);
+		}
+}
+
 /// The largest difference, over the grid vertices inside the mesh's
 /// triangles, between the connectedness 1 - div^2 (clamped to [0, 1]) that
 /// the renderer computes at the triangle's vertices and interpolates, and
@@ -59,24 +80,14 @@ double worstConnectedness(const std::vector<uint32_t> &indices, const cv::Mat &f
 		}
 		const double det =
 		        double(x[1] - x[0]) * (y[2] - y[0]) - double(x[2] - x[0]) * (y[1] - y[0]);
-		for (int py = std::min({ y[0], y[1], y[2] }); py <= std::max({ y[0], y[1], y[2] });
-		     ++py)
-			for (int px = std::min({ x[0], x[1], x[2] });
-			     px <= std::max({ x[0], x[1], x[2] }); ++px) {
-				const double l1 = (double(px - x[0]) * (y[2] - y[0]) -
-				                   double(x[2] - x[0]) * (py - y[0])) /
-				                  det;
-				const double l2 = (double(x[1] - x[0]) * (py - y[0]) -
-				                   double(px - x[0]) * (y[1] - y[0])) /
-				                  det;
-				const double l0 = 1.0 - l1 - l2;
-				if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9)
-					continue;
-				const double c = l0 * connectedness(x[0], y[0]) +
-				                 l1 * connectedness(x[1], y[1]) +
-				                 l2 * connectedness(x[2], y[2]);
-				worst = std::max(worst, std::abs(c - connectedness(px, py)));
-			}
+		forEachPointIn(
+		        x, y, det, 1, [&](double px, double py, double l0, double l1, double l2) {
+			        const double c = l0 * connectedness(x[0], y[0]) +
+			                         l1 * connectedness(x[1], y[1]) +
+			                         l2 * connectedness(x[2], y[2]);
+			        worst = std::max(worst,
+			                         std::abs(c - connectedness(int(px), int(py))));
+		        });
 	}
 	return worst;
 }
@@ -118,41 +129,29 @@ MeshCheck check(const std::vector<uint32_t> &indices, const cv::Mat &field)
 		// (half-pixel steps) inside the triangle, against the per-pixel
 		// mesh's interpolation there: a strip across a discontinuity is
 		// stretched, so its inside counts as much as its vertices.
-		const int x0 = std::min({ x[0], x[1], x[2] }), x1 = std::max({ x[0], x[1], x[2] });
-		const int y0 = std::min({ y[0], y[1], y[2] }), y1 = std::max({ y[0], y[1], y[2] });
-		for (int hy = 2 * y0; hy <= 2 * y1; ++hy)
-			for (int hx = 2 * x0; hx <= 2 * x1; ++hx) {
-				const double px = hx / 2.0, py = hy / 2.0;
-				const double l1 = ((px - x[0]) * (y[2] - y[0]) -
-				                   (x[2] - x[0]) * (py - y[0])) /
-				                  det;
-				const double l2 = ((x[1] - x[0]) * (py - y[0]) -
-				                   (px - x[0]) * (y[1] - y[0])) /
-				                  det;
-				const double l0 = 1.0 - l1 - l2;
-				if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9)
-					continue;
-				// The reference quad's triangle: (v00, v10, v11) where
-				// fx >= fy, else (v00, v11, v01).
-				const int qx = std::min(hx / 2, cols - 2),
-				          qy = std::min(hy / 2, rows - 2);
-				const double fx = px - qx, fy = py - qy;
-				for (int c = 0; c < 2; ++c) {
-					const double v = l0 * value(x[0], y[0])[c] +
-					                 l1 * value(x[1], y[1])[c] +
-					                 l2 * value(x[2], y[2])[c];
-					const double v00 = value(qx, qy)[c],
-					             v11 = value(qx + 1, qy + 1)[c];
-					const double want =
-					        fx >= fy
-					                ? v00 + fx * (value(qx + 1, qy)[c] - v00) +
-					                          fy * (v11 - value(qx + 1, qy)[c])
-					                : v00 + fy * (value(qx, qy + 1)[c] - v00) +
-					                          fx * (v11 - value(qx, qy + 1)[c]);
-					result.worstError =
-					        std::max(result.worstError, std::abs(v - want));
-				}
-			}
+		forEachPointIn(
+		        x, y, det, 2, [&](double px, double py, double l0, double l1, double l2) {
+			        // The reference quad's triangle: (v00, v10, v11) where
+			        // fx >= fy, else (v00, v11, v01).
+			        const int qx = std::min(int(px), cols - 2),
+			                  qy = std::min(int(py), rows - 2);
+			        const double fx = px - qx, fy = py - qy;
+			        for (int c = 0; c < 2; ++c) {
+				        const double v = l0 * value(x[0], y[0])[c] +
+				                         l1 * value(x[1], y[1])[c] +
+				                         l2 * value(x[2], y[2])[c];
+				        const double v00 = value(qx, qy)[c],
+				                     v11 = value(qx + 1, qy + 1)[c];
+				        const double want =
+				                fx >= fy
+				                        ? v00 + fx * (value(qx + 1, qy)[c] - v00) +
+				                                  fy * (v11 - value(qx + 1, qy)[c])
+				                        : v00 + fy * (value(qx, qy + 1)[c] - v00) +
+				                                  fx * (v11 - value(qx, qy + 1)[c]);
+				        result.worstError =
+				                std::max(result.worstError, std::abs(v - want));
+			        }
+		        });
 	}
 	for (const auto &[edge, uses] : edges) {
 		const int ax = int(edge.first % uint32_t(cols)),
