@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
 #include <utility>
@@ -166,6 +167,25 @@ MeshCheck check(const std::vector<uint32_t> &indices, const cv::Mat &field)
 	return result;
 }
 
+/// How many triangles' bounding boxes in the vertex grid (x0, x1, y0, y1)
+/// satisfy \p test.
+template <typename Test>
+int countTriangles(const std::vector<uint32_t> &indices, int cols, Test test)
+{
+	int count = 0;
+	for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+		int x0 = cols, x1 = 0, y0 = std::numeric_limits<int>::max(), y1 = 0;
+		for (int e = 0; e < 3; ++e) {
+			const int x = int(indices[t + e] % uint32_t(cols));
+			const int y = int(indices[t + e] / uint32_t(cols));
+			x0 = std::min(x0, x), x1 = std::max(x1, x);
+			y0 = std::min(y0, y), y1 = std::max(y1, y);
+		}
+		count += test(x0, x1, y0, y1);
+	}
+	return count;
+}
+
 // As the renderer's default: 0.1 px, the connectedness within 0.1 / 16.
 const cv::Vec4f kTolerance(0.1f, 0.1f, 0.1f / 16.0f, 0.0f);
 
@@ -267,20 +287,13 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 				// pixel, every triangle on the outer side one quad
 				// long.
 				const int cols = c.size.width + 2, rows = c.size.height + 2;
-				int long_ = 0;
-				for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
-					int x0 = cols, x1 = 0, y0 = rows, y1 = 0;
-					for (int e = 0; e < 3; ++e) {
-						const int x = int(indices[t + e] % uint32_t(cols));
-						const int y = int(indices[t + e] / uint32_t(cols));
-						x0 = std::min(x0, x), x1 = std::max(x1, x);
-						y0 = std::min(y0, y), y1 = std::max(y1, y);
-					}
-					const bool outer = x0 == 0 || y0 == 0 || x1 == cols - 1 ||
-					                   y1 == rows - 1;
-					long_ += outer && (x1 - x0 > 1 || y1 - y0 > 1);
-				}
-				EXPECT_EQ(long_, 0) << name;
+				const int outerLong = countTriangles(
+				        indices, cols, [&](int x0, int x1, int y0, int y1) {
+					        const bool outer = x0 == 0 || y0 == 0 ||
+					                           x1 == cols - 1 || y1 == rows - 1;
+					        return outer && (x1 - x0 > 1 || y1 - y0 > 1);
+				        });
+				EXPECT_EQ(outerLong, 0) << name;
 			}
 			if (c.motion == 1) {
 				// A straight jump: strips one pixel wide across it and
@@ -292,19 +305,12 @@ TEST(GlMesh, TilesTheGridAndInterpolatesWithinTheTolerance)
 				// No strip across a fold: every triangle with vertices
 				// on both sides of the jump (vertex columns 151 and
 				// 152) spans one row at most.
-				int long_ = 0;
-				const uint32_t cols = uint32_t(c.size.width + 2);
-				for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
-					uint32_t x0 = cols, x1 = 0, y0 = ~0u, y1 = 0;
-					for (int e = 0; e < 3; ++e) {
-						x0 = std::min(x0, indices[t + e] % cols);
-						x1 = std::max(x1, indices[t + e] % cols);
-						y0 = std::min(y0, indices[t + e] / cols);
-						y1 = std::max(y1, indices[t + e] / cols);
-					}
-					long_ += x0 <= 151 && x1 >= 152 && y1 - y0 > 1;
-				}
-				EXPECT_EQ(long_, 0) << name;
+				const int acrossLong = countTriangles(
+				        indices, c.size.width + 2,
+				        [](int x0, int x1, int y0, int y1) {
+					        return x0 <= 151 && x1 >= 152 && y1 - y0 > 1;
+				        });
+				EXPECT_EQ(acrossLong, 0) << name;
 			}
 		}
 	}
