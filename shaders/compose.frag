@@ -16,8 +16,15 @@
 // where a layer's warped motion jumps by more than the threshold to a
 // covered 4-neighbour, and the output is the float colour (rgb / 255,
 // RGBA16) with the mark in alpha for feather.frag; without, the 8-bit
-// result (ties to even).
+// result (ties to even). With QUAD_DERIVATIVES (defined by the renderer)
+// and a driver that has fine derivatives, the neighbour inside the pixel's
+// 2x2 quad comes from them rather than from a fetch: the same marks from
+// half the neighbour fetches.
 #version 330 core
+#if defined(FEATHER) && defined(QUAD_DERIVATIVES) && defined(GL_ARB_derivative_control)
+#extension GL_ARB_derivative_control : enable
+#define FINE_DERIVATIVES 1
+#endif
 
 #ifndef LAYERS
 #define LAYERS 4
@@ -42,31 +49,71 @@ layout(location = 0) out vec4 result;
 
 const float kCoveredBelow = 1.0e29;
 
-bool differs(sampler2D warped, vec2 motion, ivec2 q)
+bool jumps(vec2 delta)
 {
-	vec2 other = texelFetch(warped, q, 0).xy;
-	if (!(other.x < kCoveredBelow))
-		return false;
-	vec2 delta = motion - other;
 	return delta.x * delta.x + delta.y * delta.y > threshold2;
 }
 
-void addLayer(sampler2D colour, sampler2D warped, float weight, ivec2 p, ivec2 size,
-              inout vec4 sum, inout bool marked)
+bool differs(sampler2D warped, vec2 motion, ivec2 q)
 {
-	vec2 w = texelFetch(warped, p, 0).xy;
-	if (!(w.x < kCoveredBelow))
+	vec2 other = texelFetch(warped, q, 0).xy;
+	return other.x < kCoveredBelow && jumps(motion - other);
+}
+
+/// A drawn layer at p: its warped motion, whether a triangle covers p and
+/// (FEATHER) whether the motion jumps to a covered 4-neighbour. Called in
+/// uniform control flow, as derivatives need.
+struct Layer {
+	vec2 motion;
+	bool covered;
+	bool marked;
+};
+
+Layer readLayer(sampler2D warped, ivec2 p, ivec2 size)
+{
+	Layer l;
+	l.motion = texelFetch(warped, p, 0).xy;
+	l.covered = l.motion.x < kCoveredBelow;
+	l.marked = false;
+#ifdef FEATHER
+	bool left = p.x > 0, right = p.x + 1 < size.x;
+	bool below = p.y > 0, above = p.y + 1 < size.y;
+#ifdef FINE_DERIVATIVES
+	// A fine derivative is the difference of the two pixels of a quad's
+	// row (or column), the same subtraction a fetch would make up to its
+	// sign, which neither the jump's square nor the coverage test sees.
+	// The pixel's other neighbour, outside the quad, is fetched.
+	bvec2 odd = bvec2(p & 1);
+	float covered = l.covered ? 1.0 : 0.0;
+	vec2 dx = dFdxFine(l.motion), dy = dFdyFine(l.motion);
+	bool coveredX = dFdxFine(covered) == 0.0, coveredY = dFdyFine(covered) == 0.0;
+	l.marked = l.covered &&
+	           (((odd.x || right) && coveredX && jumps(dx)) ||
+	            ((odd.y || above) && coveredY && jumps(dy)) ||
+	            ((odd.x ? right : left) &&
+	             differs(warped, l.motion, p + ivec2(odd.x ? 1 : -1, 0))) ||
+	            ((odd.y ? above : below) &&
+	             differs(warped, l.motion, p + ivec2(0, odd.y ? 1 : -1))));
+#else
+	l.marked = l.covered && ((left && differs(warped, l.motion, p + ivec2(-1, 0))) ||
+	                         (right && differs(warped, l.motion, p + ivec2(1, 0))) ||
+	                         (below && differs(warped, l.motion, p + ivec2(0, -1))) ||
+	                         (above && differs(warped, l.motion, p + ivec2(0, 1))));
+#endif
+#endif
+	return l;
+}
+
+void addLayer(sampler2D colour, Layer l, float weight, ivec2 p, inout vec4 sum,
+              inout bool marked)
+{
+	if (!l.covered)
 		return; // not covered: adds nothing
 	vec4 c = texelFetch(colour, p, 0);
 	float wc = weight * c.a;
 	if (wc > 0.0)
 		sum += vec4(wc * (255.0 * c.rgb), wc);
-#ifdef FEATHER
-	marked = marked || (p.x > 0 && differs(warped, w, p + ivec2(-1, 0))) ||
-	         (p.x + 1 < size.x && differs(warped, w, p + ivec2(1, 0))) ||
-	         (p.y > 0 && differs(warped, w, p + ivec2(0, -1))) ||
-	         (p.y + 1 < size.y && differs(warped, w, p + ivec2(0, 1)));
-#endif
+	marked = marked || l.marked;
 }
 
 vec3 pixel(sampler2D image, ivec2 p)
@@ -80,15 +127,25 @@ void main()
 	ivec2 size = textureSize(warped0, 0);
 	vec4 sum = vec4(0.0);
 	bool marked = false;
-	addLayer(colour0, warped0, weights.x, p, size, sum, marked);
+	Layer l0 = readLayer(warped0, p, size);
 #if LAYERS > 1
-	addLayer(colour1, warped1, weights.y, p, size, sum, marked);
+	Layer l1 = readLayer(warped1, p, size);
 #endif
 #if LAYERS > 2
-	addLayer(colour2, warped2, weights.z, p, size, sum, marked);
+	Layer l2 = readLayer(warped2, p, size);
 #endif
 #if LAYERS > 3
-	addLayer(colour3, warped3, weights.w, p, size, sum, marked);
+	Layer l3 = readLayer(warped3, p, size);
+#endif
+	addLayer(colour0, l0, weights.x, p, sum, marked);
+#if LAYERS > 1
+	addLayer(colour1, l1, weights.y, p, sum, marked);
+#endif
+#if LAYERS > 2
+	addLayer(colour2, l2, weights.z, p, sum, marked);
+#endif
+#if LAYERS > 3
+	addLayer(colour3, l3, weights.w, p, sum, marked);
 #endif
 	vec3 c;
 	if (sum.a > 0.0) {

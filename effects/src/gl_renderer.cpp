@@ -392,8 +392,10 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 		*pass.program = std::move(*program);
 	}
 	for (std::size_t k = 0; k < impl->composePrograms.size(); ++k) {
-		const std::string defines = "#define LAYERS " + std::to_string(k / 2 + 1) + "\n" +
-		                            (k % 2 ? "#define FEATHER 1\n" : "");
+		const std::string defines =
+		        "#define LAYERS " + std::to_string(k / 2 + 1) + "\n" +
+		        (k % 2 ? "#define FEATHER 1\n" : "") +
+		        (checked.quadDerivatives ? "#define QUAD_DERIVATIVES 1\n" : "");
 		auto program = linkProgram("fullscreen.vert", "compose.frag", defines);
 		if (!program)
 			return std::unexpected(program.error());

@@ -337,21 +337,18 @@ DiskScene diskScene()
 	return scene;
 }
 
-TEST_F(GlTest, SimplifiedMeshAgreesPixelForPixelAtTearsAndFolds)
+/// A background that pans and zooms, and rectangles moving faster in both
+/// directions: straight discontinuities that tear on one side of each
+/// rectangle and fold on the other, and a border that moves.
+BlendInput tearsAndFolds(cv::Size size)
 {
-	// A background that pans and zooms, and rectangles moving faster in
-	// both directions: straight discontinuities that tear on one side of
-	// each rectangle and fold on the other, and a border that moves. The
-	// simplified mesh (strips across tears, fans elsewhere) may move the
-	// output by about its tolerance, so no pixel by more than a few grey
-	// levels, not just on average.
-	const cv::Size size(480, 272);
 	const cv::Mat a = texturedImage(size, 80, 0);
+	const cv::Point2f centre(size.width / 2.0f, size.height / 2.0f);
 	cv::Mat background(size, CV_32FC2);
 	for (int y = 0; y < size.height; ++y)
 		for (int x = 0; x < size.width; ++x)
-			background.at<cv::Vec2f>(y, x) =
-			        cv::Vec2f(3.0f + 0.01f * (x - 240), -1.0f + 0.01f * (y - 136));
+			background.at<cv::Vec2f>(y, x) = cv::Vec2f(3.0f + 0.01f * (x - centre.x),
+			                                           -1.0f + 0.01f * (y - centre.y));
 	cv::Mat ab = background.clone(), ba = background * -1.0;
 	const cv::Rect boxes[] = { { 60, 50, 120, 90 }, { 300, 140, 110, 80 } };
 	const cv::Vec2f motion[] = { { 9.0f, 2.0f }, { -7.0f, -3.0f } };
@@ -365,6 +362,16 @@ TEST_F(GlTest, SimplifiedMeshAgreesPixelForPixelAtTearsAndFolds)
 	BlendInput input;
 	input.images = { a, b };
 	input.fields = { { cv::Mat(), ab }, { ba, cv::Mat() } };
+	return input;
+}
+
+TEST_F(GlTest, SimplifiedMeshAgreesPixelForPixelAtTearsAndFolds)
+{
+	// The simplified mesh (strips across tears, fans elsewhere) may move the
+	// output by about its tolerance, so no pixel by more than a few grey
+	// levels, not just on average.
+	const cv::Size size(480, 272);
+	const BlendInput input = tearsAndFolds(size);
 	auto gl = renderer();
 	ASSERT_TRUE(gl);
 	ASSERT_TRUE(gl->setInput(input).has_value());
@@ -426,6 +433,43 @@ TEST_F(GlTest, FeatheringIsLocalAndSmoothsFoldOvers)
 	const Difference d = compare(*cpu, *feathered);
 	EXPECT_LT(d.mean, 1.0);
 	EXPECT_LT(d.p99, 4.0);
+}
+
+TEST_F(GlTest, QuadDerivativesGiveTheSameMarks)
+{
+	// Marks from the neighbour inside each 2x2 quad by fine derivatives
+	// against marks from four fetches: the same output, bit for bit, on a
+	// scene with many marks, at an even size and at an odd one (whose last
+	// column and row have quads that reach beyond the image).
+	GlRendererOptions fetched;
+	fetched.quadDerivatives = false;
+	auto derivatives = renderer();
+	auto fetches = renderer(fetched);
+	ASSERT_TRUE(derivatives && fetches);
+	for (const cv::Size size : { cv::Size(480, 272), cv::Size(481, 273) }) {
+		const BlendInput input = tearsAndFolds(size);
+		ASSERT_TRUE(derivatives->setInput(input).has_value());
+		ASSERT_TRUE(fetches->setInput(input).has_value());
+		RenderOptions sharp;
+		sharp.feather = false;
+		for (float alpha : { 0.3f, 0.5f }) {
+			const float weights[] = { 1.0f - alpha, alpha };
+			auto a = derivatives->render(weights);
+			auto b = fetches->render(weights);
+			auto unfeathered = fetches->render(weights, sharp);
+			ASSERT_TRUE(a && b && unfeathered);
+			cv::Mat diff, feathered;
+			cv::absdiff(*a, *b, diff);
+			cv::absdiff(*b, *unfeathered, feathered);
+			const int changed = cv::countNonZero(feathered.reshape(1));
+			std::printf("%dx%d, alpha %.1f: %d channel values feathered, %d differ\n",
+			            size.width, size.height, alpha, changed,
+			            cv::countNonZero(diff.reshape(1)));
+			EXPECT_GT(changed, 1000);
+			EXPECT_EQ(cv::countNonZero(diff.reshape(1)), 0)
+			        << size.width << "x" << size.height << ", alpha " << alpha;
+		}
+	}
 }
 
 TEST_F(GlTest, FasterPixelsWinAtFoldOvers)

@@ -37,6 +37,12 @@ struct GlRendererOptions {
 	/// while the larger one is affine too, up to this size; blockSize times
 	/// a power of two, at most 256. Larger triangles cost software GL less.
 	int maxBlockSize = 64;
+	/// Feathering marks: take each pixel's neighbour inside its 2x2 quad
+	/// from the fine derivatives (GL_ARB_derivative_control, core in GL
+	/// 4.5) where the driver has them, which halves the compose pass's
+	/// neighbour fetches; the marks are the same either way. false fetches
+	/// all four neighbours.
+	bool quadDerivatives = true;
 
 	core::Validation validate();
 };
