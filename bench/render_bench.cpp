@@ -9,7 +9,7 @@
 //
 //   build/bench/render_bench [--quick] [--sizes 960x540,1920x1080]
 //                            [--images 2,3] [--seconds 1] [--output table.md]
-//                            [--pair A.png B.png] [--no-feather]
+//                            [--pair A.png B.png] [--no-feather] [--translation]
 //
 // The scene is synthetic, so the benchmark needs no files: textured views
 // with a smooth camera motion (pan, zoom, parallax) and rigid objects moving
@@ -48,8 +48,10 @@ double msSince(Clock::time_point start)
 	return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-/// Views 0..n-1 of a synthetic scene and the fields between every pair.
-effects::BlendInput scene(cv::Size size, int n)
+/// Views 0..n-1 of a synthetic scene and the fields between every pair;
+/// with \p translation the views move as one (no objects, no zoom or
+/// parallax), which the simplified mesh draws with the fewest triangles.
+effects::BlendInput scene(cv::Size size, int n, bool translation = false)
 {
 	cv::RNG rng(1234);
 	const double scale = size.width / 960.0;
@@ -69,7 +71,7 @@ effects::BlendInput scene(cv::Size size, int n)
 		cv::Scalar colour;
 	};
 	std::vector<Object> objects;
-	for (int k = 0; k < 4; ++k)
+	for (int k = 0; k < (translation ? 0 : 4); ++k)
 		objects.push_back({ cv::Rect(int(rng.uniform(0.1, 0.7) * size.width),
 		                             int(rng.uniform(0.1, 0.7) * size.height),
 		                             int(size.width * 0.15), int(size.height * 0.2)),
@@ -80,6 +82,8 @@ effects::BlendInput scene(cv::Size size, int n)
 	// Background motion of one view step at p: pan + zoom + parallax.
 	const cv::Point2f centre(size.width / 2.0f, size.height / 2.0f);
 	auto background = [&](int x, int y) {
+		if (translation)
+			return cv::Vec2f(float(4.0 * scale), float(1.0 * scale));
 		const float z = parallax.at<float>(y, x);
 		return cv::Vec2f(float(4.0 * scale) + 0.004f * (x - centre.x) + z,
 		                 float(1.0 * scale) + 0.004f * (y - centre.y) + 0.3f * z);
@@ -201,6 +205,11 @@ int main(int argc, char **argv)
 	               "larger draws fewer triangles and departs further from the CPU reference")
 	        ->capture_default_str()
 	        ->check(CLI::Range(0.0f, 1.0f));
+	bool translation = false;
+	app.add_flag("--translation", translation,
+	             "Also the synthetic views moved as one (a translation, drawn with a few "
+	             "hundred triangles): rows marked (translation) show what the passes cost "
+	             "per pixel, apart from the mesh");
 	std::vector<std::string> pairFiles;
 	app.add_option("--pair", pairFiles,
 	               "Also a real pair A B, resized to each size and solved with the default "
@@ -321,9 +330,13 @@ int main(int argc, char **argv)
 	for (const cv::Size size : sizes) {
 		const std::string sizeName =
 		        std::to_string(size.width) + "x" + std::to_string(size.height);
-		for (int n : counts)
+		for (int n : counts) {
 			if (!measure(sizeName, "", scene(size, n)))
 				return 1;
+			if (translation &&
+			    !measure(sizeName, " (translation)", scene(size, n, true)))
+				return 1;
+		}
 		if (!pairFiles.empty()) {
 			auto input = realPair(pairFiles[0], pairFiles[1], size);
 			if (!input) {
