@@ -60,9 +60,9 @@ bool differs(sampler2D warped, vec2 motion, ivec2 q)
 	return other.x < kCoveredBelow && jumps(motion - other);
 }
 
-/// A drawn layer at p: its warped motion, whether a triangle covers p and
-/// (FEATHER) whether the motion jumps to a covered 4-neighbour. Called in
-/// uniform control flow, as derivatives need.
+// A drawn layer at p: its warped motion, whether a triangle covers p and
+// (FEATHER) whether the motion jumps to a covered 4-neighbour. Called in
+// uniform control flow, as derivatives need.
 struct Layer {
 	vec2 motion;
 	bool covered;
