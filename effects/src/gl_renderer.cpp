@@ -392,11 +392,16 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 		*pass.program = std::move(*program);
 	}
 	for (std::size_t k = 0; k < impl->composePrograms.size(); ++k) {
-		const std::string defines =
-		        "#define LAYERS " + std::to_string(k / 2 + 1) + "\n" +
-		        (k % 2 ? "#define FEATHER 1\n" : "") +
-		        (checked.quadDerivatives ? "#define QUAD_DERIVATIVES 1\n" : "");
-		auto program = linkProgram("fullscreen.vert", "compose.frag", defines);
+		const std::string defines = "#define LAYERS " + std::to_string(k / 2 + 1) + "\n" +
+		                            (k % 2 ? "#define FEATHER 1\n" : "");
+		const std::string derivatives =
+		        checked.quadDerivatives ? "#define QUAD_DERIVATIVES 1\n" : "";
+		auto program =
+		        linkProgram("fullscreen.vert", "compose.frag", defines + derivatives);
+		// GL_ARB_derivative_control asks for GLSL 4.00; a driver that
+		// refuses it in a 3.30 shader gets the fetches (the same marks).
+		if (!program && checked.quadDerivatives)
+			program = linkProgram("fullscreen.vert", "compose.frag", defines);
 		if (!program)
 			return std::unexpected(program.error());
 		impl->composePrograms[k] = std::move(*program);

@@ -39,9 +39,9 @@ struct GlRendererOptions {
 	int maxBlockSize = 64;
 	/// Feathering marks: take each pixel's neighbour inside its 2x2 quad
 	/// from the fine derivatives (GL_ARB_derivative_control, core in GL
-	/// 4.5) where the driver has them, which halves the compose pass's
-	/// neighbour fetches; the marks are the same either way. false fetches
-	/// all four neighbours.
+	/// 4.5) where the driver has them and accepts them in GLSL 3.30, which
+	/// halves the compose pass's neighbour fetches; the marks are the same
+	/// either way. false fetches all four neighbours.
 	bool quadDerivatives = true;
 
 	core::Validation validate();
