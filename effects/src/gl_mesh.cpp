@@ -117,11 +117,13 @@ public:
 
 private:
 	/// u, v and the confidence within their tolerances; the connectedness
-	/// c = 1 - div^2 (before clamping, which only shrinks differences),
-	/// computed per vertex and interpolated over the cell, within
-	/// tolerance[2] of each vertex's own: off by at most 2 M d + d^2 where
-	/// the divergence is off by d and |div| <= M, plus R^2 / 4 for
-	/// interpolating a square over a range R of the divergence.
+	/// c = clamp(1 - div^2, 0, 1), computed per vertex and interpolated
+	/// over the cell, within tolerance[2] of each vertex's own: off by at
+	/// most 2 M d + d^2 where the divergence is off by d and |div| <= M,
+	/// plus R^2 / 4 for interpolating a square over a range R of the
+	/// divergence, plus R / 2 where M >= 1: a combination of the fields may
+	/// then cross |div| = 1 inside the cell, where the clamp bends the
+	/// connectedness from slope 2 to 0.
 	bool within() const
 	{
 		if (!(worst_[0] <= tolerance_[0] && worst_[1] <= tolerance_[1] &&
@@ -129,7 +131,8 @@ private:
 			return false;
 		const double m = std::max(std::abs(divMin_), std::abs(divMax_));
 		const double d = worst_[2], range = divMax_ - divMin_;
-		return 2.0 * m * d + d * d + range * range / 4.0 <= tolerance_[2];
+		const double clampBend = m >= 1.0 ? range / 2.0 : 0.0;
+		return 2.0 * m * d + d * d + range * range / 4.0 + clampBend <= tolerance_[2];
 	}
 
 	cv::Vec4f tolerance_;

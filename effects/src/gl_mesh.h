@@ -24,10 +24,11 @@ namespace timeslice::effects {
 /// attribute image at every vertex, u, v and the confidence differ from their
 /// interpolation over a fan of triangles from the block's centre vertex to
 /// its corners by at most tolerance[0], [1] and [3], and the connectedness
-/// 1 - div^2 that the renderer computes at the fan's vertices and
-/// interpolates differs from the vertex's own by at most tolerance[2]
+/// clamp(1 - div^2, 0, 1) that the renderer computes at the fan's vertices
+/// and interpolates differs from the vertex's own by at most tolerance[2]
 /// (bounded from the divergence's deviation d, size M and range R as
-/// 2 M d + d^2 + R^2 / 4), is drawn as that fan, so the renderer's
+/// 2 M d + d^2 + R^2 / 4, plus R / 2 where M >= 1, for the clamp's bend),
+/// is drawn as that fan, so the renderer's
 /// interpolated vertex attributes stay within the tolerances of the
 /// per-pixel mesh's.
 /// Four such blocks in a 2 x 2 square are merged into one of twice the size

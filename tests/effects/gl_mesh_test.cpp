@@ -320,29 +320,36 @@ TEST(GlMesh, ConnectednessStaysWithinItsTolerance)
 {
 	// Affine motion, so only the divergence limits the cells: near 0 on the
 	// left (where the connectedness hardly changes with it), strong and
-	// curved on the right.
+	// curved on the right. Then a linear ramp of the divergence through 1,
+	// where the connectedness clamps to 0: linear, so only the clamp's bend
+	// limits the cells there.
 	const cv::Size size(331, 251);
-	const cv::Mat field = attributes(
-	        size, [](int x, int y) { return cv::Vec2f(0.01f * x, 0.02f * y); },
-	        [](int x, int y) {
-		        return x < 120 ? 0.01f * std::sin(0.05f * y)
-		                       : 0.6f * std::sin(0.03f * x) * std::cos(0.02f * y);
-	        });
-	const std::vector<cv::Mat> fields { field };
-	for (const int blockSize : { 2, 8 }) {
-		const std::vector<uint32_t> indices =
-		        meshIndices(size.width, size.height, fields, kTolerance, blockSize, 64);
-		const double worst = worstConnectedness(indices, field);
-		const double share =
-		        double(indices.size() / 3) / (2.0 * (size.width + 1) * (size.height + 1));
-		std::printf(
-		        "blocks of %d: %.1f%% of the triangles, worst connectedness error %.5f\n",
-		        blockSize, 100.0 * share, worst);
-		// Within the tolerance at every vertex of a cell; a fan's side
-		// takes its neighbours' corners too, which may double it.
-		EXPECT_LE(worst, 2.0 * kTolerance[2]) << "blocks of " << blockSize;
-		EXPECT_LT(share, 0.08) << "blocks of " << blockSize;
-	}
+	auto motion = [](int x, int y) { return cv::Vec2f(0.01f * x, 0.02f * y); };
+	const cv::Mat curved = attributes(size, motion, [](int x, int y) {
+		return x < 120 ? 0.01f * std::sin(0.05f * y)
+		               : 0.6f * std::sin(0.03f * x) * std::cos(0.02f * y);
+	});
+	const cv::Mat ramp =
+	        attributes(size, motion, [](int x, int) { return 0.8f + 0.4f * x / 330.0f; });
+	const std::pair<const char *, cv::Mat> cases[] = { { "curved", curved }, { "ramp", ramp } };
+	for (const auto &[name, field] : cases)
+		for (const int blockSize : { 2, 8 }) {
+			const std::vector<cv::Mat> fields { field };
+			const std::vector<uint32_t> indices = meshIndices(
+			        size.width, size.height, fields, kTolerance, blockSize, 64);
+			const double worst = worstConnectedness(indices, field);
+			const double share = double(indices.size() / 3) /
+			                     (2.0 * (size.width + 1) * (size.height + 1));
+			std::printf("%s, blocks of %d: %.1f%% of the triangles, worst "
+			            "connectedness error %.5f\n",
+			            name, blockSize, 100.0 * share, worst);
+			// Within the tolerance at every vertex of a cell; a fan's
+			// side takes its neighbours' corners too, which may double
+			// it.
+			EXPECT_LE(worst, 2.0 * kTolerance[2])
+			        << name << ", blocks of " << blockSize;
+			EXPECT_LT(share, 0.08) << name << ", blocks of " << blockSize;
+		}
 }
 
 } // namespace
