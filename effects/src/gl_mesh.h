@@ -28,9 +28,8 @@ namespace timeslice::effects {
 /// and interpolates differs from the vertex's own by at most tolerance[2]
 /// (bounded from the divergence's deviation d, size M and range R as
 /// 2 M d + d^2 + R^2 / 4, plus R / 2 where M >= 1, for the clamp's bend),
-/// is drawn as that fan, so the renderer's
-/// interpolated vertex attributes stay within the tolerances of the
-/// per-pixel mesh's.
+/// is drawn as that fan, so the renderer's interpolated vertex attributes
+/// stay within the tolerances of the per-pixel mesh's.
 /// Four such blocks in a 2 x 2 square are merged into one of twice the size
 /// if it passes the same test, and so on up to \p maxBlockSize (a quadtree).
 /// A fan's side takes every vertex on it that is a corner of a cell beyond
