@@ -244,14 +244,45 @@ Texture makeTexture(GLint internalFormat, cv::Size size, GLenum format, GLenum t
 	return Texture(name);
 }
 
-/// Uploads a continuous copy of \p m (rows tightly packed, alignment 1).
-Texture uploadMat(const cv::Mat &m, GLint internalFormat, GLenum format, GLenum type)
+/// An input texture that keeps its storage from one input to the next: an
+/// upload of the size and internal format it already has replaces the texels
+/// (glTexSubImage2D) rather than making a new texture. Software GL allocates
+/// a new texture's memory afresh and faults it in page by page, which at
+/// 1080p costs more than the copy itself (a float field: about 110 ms
+/// against 4 on the development machine).
+class InputTexture
 {
-	const cv::Mat packed = m.isContinuous() ? m : m.clone();
-	glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-	glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
-	return makeTexture(internalFormat, packed.size(), format, type, packed.data);
-}
+public:
+	GLuint get() const { return texture_.get(); }
+	void reset()
+	{
+		texture_.reset();
+		size_ = cv::Size();
+		internalFormat_ = 0;
+	}
+
+	/// Uploads a continuous copy of \p m (rows tightly packed, alignment 1).
+	void upload(const cv::Mat &m, GLint internalFormat, GLenum format, GLenum type)
+	{
+		const cv::Mat packed = m.isContinuous() ? m : m.clone();
+		glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+		glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+		if (texture_.get() && size_ == packed.size() && internalFormat_ == internalFormat) {
+			glBindTexture(GL_TEXTURE_2D, texture_.get());
+			glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, packed.cols, packed.rows, format,
+			                type, packed.data);
+			return;
+		}
+		texture_ = makeTexture(internalFormat, packed.size(), format, type, packed.data);
+		size_ = packed.size();
+		internalFormat_ = internalFormat;
+	}
+
+private:
+	Texture texture_;
+	cv::Size size_;
+	GLint internalFormat_ = 0;
+};
 
 /// A framebuffer with the 2-D textures \p colours as attachments 0, 1, ...
 /// and \p depth.
@@ -321,9 +352,15 @@ struct GlRenderer::Impl {
 	std::vector<std::vector<cv::Mat>> hostFields;
 	std::vector<cv::Mat> hostConfidence;
 	int packedRadius = 0;
-	std::array<Texture, 4> images;
-	std::array<std::array<Texture, 4>, 4> fields;
-	std::array<Texture, 4> confidence;
+	std::array<InputTexture, 4> images;
+	std::array<std::array<InputTexture, 4>, 4> fields;
+	std::array<InputTexture, 4> confidence;
+	// Host memory kept from one input to the next, as the textures are:
+	// packField()'s output per field (as fields), per image without any
+	// field, and a confidence of 1.
+	std::array<std::array<cv::Mat, 4>, 4> packedFields;
+	std::array<cv::Mat, 4> packedStill;
+	cv::Mat ones;
 	std::array<Buffer, 4> meshes;
 	std::array<std::size_t, 4> meshIndexCount {};
 
@@ -478,21 +515,29 @@ void GlRenderer::Impl::allocateLayerTargets(std::size_t layers)
 
 namespace {
 
-/// (u, v, div, confidence) per pixel: the field, its divergence with central
-/// differences at +-radius (indices clamped, as cpu_renderer.cpp), and the
-/// confidence of the image it starts from (empty = 1).
-cv::Mat packField(const cv::Mat &field, const cv::Mat &confidence, int radius)
+/// (u, v, div, confidence) per pixel into \p packed (CV_32FC4 of \p size,
+/// its memory reused when it has that already): the field, its divergence
+/// with central differences at +-radius (indices clamped, as
+/// cpu_renderer.cpp), and the confidence of the image it starts from (empty
+/// = 1). An empty field is no motion.
+void packField(const cv::Mat &field, const cv::Mat &confidence, int radius, cv::Size size,
+               cv::Mat &packed)
 {
-	const int width = field.cols, height = field.rows;
-	cv::Mat packed(field.size(), CV_32FC4);
+	const int width = size.width, height = size.height;
+	packed.create(size, CV_32FC4);
 	const float invTwoR = 1.0f / float(2 * radius);
 	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
 		for (int y = range.start; y < range.end; ++y) {
+			const float *conf = confidence.empty() ? nullptr : confidence.ptr<float>(y);
+			auto *out = packed.ptr<cv::Vec4f>(y);
+			if (field.empty()) {
+				for (int x = 0; x < width; ++x)
+					out[x] = cv::Vec4f(0.0f, 0.0f, 0.0f, conf ? conf[x] : 1.0f);
+				continue;
+			}
 			const auto *row = field.ptr<cv::Vec2f>(y);
 			const auto *up = field.ptr<cv::Vec2f>(std::max(y - radius, 0));
 			const auto *down = field.ptr<cv::Vec2f>(std::min(y + radius, height - 1));
-			const float *conf = confidence.empty() ? nullptr : confidence.ptr<float>(y);
-			auto *out = packed.ptr<cv::Vec4f>(y);
 			for (int x = 0; x < width; ++x) {
 				const float du = row[std::min(x + radius, width - 1)][0] -
 				                 row[std::max(x - radius, 0)][0];
@@ -503,7 +548,6 @@ cv::Mat packField(const cv::Mat &field, const cv::Mat &confidence, int radius)
 			}
 		}
 	});
-	return packed;
 }
 
 } // namespace
@@ -522,17 +566,23 @@ void GlRenderer::Impl::packFields(int radius)
 		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];
 		std::vector<cv::Mat> packed;
 		for (std::size_t j = 0; j < count; ++j) {
-			fields[i][j].reset();
 			const cv::Mat &f = hostFields[i][j];
-			if (f.empty() || (i == j) != layerMode)
+			if (f.empty() || (i == j) != layerMode) {
+				fields[i][j].reset();
+				packedFields[i][j].release();
 				continue;
-			packed.push_back(packField(f, conf, radius));
-			fields[i][j] = uploadMat(packed.back(), GL_RGBA32F, GL_RGBA, GL_FLOAT);
+			}
+			packField(f, conf, radius, size, packedFields[i][j]);
+			packed.push_back(packedFields[i][j]);
+			fields[i][j].upload(packed.back(), GL_RGBA32F, GL_RGBA, GL_FLOAT);
 		}
 		// No field: the image shows as it is, weighted by its confidence.
-		if (packed.empty())
-			packed.push_back(packField(cv::Mat(size, CV_32FC2, cv::Scalar::all(0)),
-			                           conf, radius));
+		if (packed.empty()) {
+			packField(cv::Mat(), conf, radius, size, packedStill[i]);
+			packed.push_back(packedStill[i]);
+		} else {
+			packedStill[i].release();
+		}
 		const std::vector<uint32_t> indices =
 		        meshIndices(size.width, size.height, packed, bounds, options.blockSize,
 		                    options.maxBlockSize);
@@ -575,25 +625,44 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	hostFields = fieldMatrix;
 	hostConfidence = confidenceList;
 	for (std::size_t i = 0; i < 4; ++i) {
-		images[i].reset();
-		confidence[i].reset();
 		meshes[i].reset();
 		meshIndexCount[i] = 0;
-		for (Texture &t : fields[i])
-			t.reset();
-		if (i >= count)
+		// Slots this input does not use are freed; packFields() fills or
+		// frees the field slots of the images it has.
+		for (std::size_t j = 0; j < 4; ++j)
+			if (i >= count || j >= count) {
+				fields[i][j].reset();
+				packedFields[i][j].release();
+			}
+		if (i >= count) {
+			images[i].reset();
+			confidence[i].reset();
+			packedStill[i].release();
 			continue;
-		images[i] = uploadMat(imageList[i], GL_RGBA8, GL_RGB, GL_UNSIGNED_BYTE);
+		}
+		images[i].upload(imageList[i], GL_RGBA8, GL_RGB, GL_UNSIGNED_BYTE);
 		const cv::Mat &conf = confidenceList.empty() ? cv::Mat() : confidenceList[i];
-		confidence[i] = conf.empty() ? uploadMat(cv::Mat(size, CV_32F, cv::Scalar(1.0)),
-		                                         GL_R32F, GL_RED, GL_FLOAT)
-		                             : uploadMat(conf, GL_R32F, GL_RED, GL_FLOAT);
+		if (conf.empty()) {
+			if (ones.size() != size)
+				ones = cv::Mat(size, CV_32F, cv::Scalar(1.0));
+			confidence[i].upload(ones, GL_R32F, GL_RED, GL_FLOAT);
+		} else {
+			confidence[i].upload(conf, GL_R32F, GL_RED, GL_FLOAT);
+		}
 	}
 	packFields(RenderOptions {}.connectednessRadius);
 	glFinish();
 	timings.uploadMs = millisecondsSince(start);
 	if (auto failure = glFailure("upload")) {
+		// A texture whose storage failed must not be reused: the next input
+		// makes every texture anew.
 		count = 0;
+		for (std::size_t i = 0; i < 4; ++i) {
+			images[i].reset();
+			confidence[i].reset();
+			for (InputTexture &t : fields[i])
+				t.reset();
+		}
 		return std::unexpected(*failure);
 	}
 	return {};

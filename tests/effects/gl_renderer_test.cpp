@@ -636,5 +636,59 @@ TEST_F(GlTest, OutputDoesNotDependOnTheThreadCount)
 	EXPECT_EQ(cv::norm(results[0], results[1], cv::NORM_INF), 0.0);
 }
 
+TEST_F(GlTest, ARendererGivenOneInputAfterAnotherMatchesAFreshOne)
+{
+	// The renderer keeps its textures and host buffers from one input to
+	// the next. A sequence that shrinks and grows the image count, changes
+	// the size, adds confidence, switches to layers (one field per image)
+	// and to an image without motion must give, at every step, exactly what
+	// a new renderer gives for that input alone.
+	const cv::Size small(120, 90), large(150, 110);
+	BlendInput four = syntheticViews(small, 4);
+	BlendInput two = syntheticViews(small, 2);
+	std::swap(two.images[0], two.images[1]); // other content in the same slots
+	BlendInput three = syntheticViews(large, 3);
+	BlendInput confident = syntheticViews(large, 3);
+	for (int i = 0; i < 3; ++i) {
+		cv::Mat c(large, CV_32F);
+		cv::randu(c, 0.0f, 1.0f);
+		confident.confidence.push_back(c);
+	}
+	std::vector<WarpLayer> layers(2);
+	for (int i = 0; i < 2; ++i) {
+		layers[i].image = texturedImage(small, 70 + i);
+		layers[i].weight = 0.5f;
+	}
+	layers[0].displacement = realisticField(small, 71, 3.0f);
+	layers[1].displacement = constantField(small, 0.0f, 0.0f);
+
+	auto reused = renderer();
+	ASSERT_TRUE(reused);
+	auto fresh = [&](auto &&draw) {
+		auto gl = renderer();
+		return gl ? draw(*gl) : core::Result<cv::Mat>(cv::Mat());
+	};
+	auto expectSame = [&](auto &&draw, const char *step) {
+		auto got = draw(*reused);
+		auto want = fresh(draw);
+		ASSERT_TRUE(got.has_value()) << step << ": " << got.error().message;
+		ASSERT_TRUE(want.has_value() && !want->empty()) << step;
+		EXPECT_EQ(cv::norm(*got, *want, cv::NORM_INF), 0.0) << step;
+	};
+	auto blend = [](const BlendInput &input, std::vector<float> weights) {
+		return [&input, weights](GlRenderer &gl) -> core::Result<cv::Mat> {
+			if (auto ok = gl.setInput(input); !ok)
+				return std::unexpected(ok.error());
+			return gl.render(weights);
+		};
+	};
+	expectSame(blend(four, { 0.1f, 0.2f, 0.3f, 0.4f }), "4 images");
+	expectSame(blend(two, { 0.7f, 0.3f }), "2 images, same size");
+	expectSame(blend(three, { 0.2f, 0.5f, 0.3f }), "3 images, larger");
+	expectSame(blend(confident, { 0.2f, 0.5f, 0.3f }), "3 images with confidence");
+	expectSame([&](GlRenderer &gl) { return gl.renderLayers(layers); }, "2 layers");
+	expectSame(blend(four, { 0.4f, 0.3f, 0.2f, 0.1f }), "4 images again");
+}
+
 } // namespace
 } // namespace timeslice::effects
