@@ -31,6 +31,12 @@ public:
 		return fields_[k].at<cv::Vec4f>(std::clamp(vy - 1, 0, height_ - 1),
 		                                std::clamp(vx - 1, 0, width_ - 1));
 	}
+	/// Field \p k's row of vertex row \p vy: vertex vx (1 <= vx <= W) at
+	/// [vx - 1].
+	const cv::Vec4f *row(std::size_t k, int vy) const
+	{
+		return fields_[k].ptr<cv::Vec4f>(std::clamp(vy - 1, 0, height_ - 1));
+	}
 	std::size_t fieldCount() const { return fields_.size(); }
 
 private:
@@ -107,15 +113,21 @@ public:
 	/// false once the cell is out of tolerance.
 	bool add(const cv::Vec4f &value, const cv::Vec4d &interpolated)
 	{
+		accumulate(value, interpolated);
+		return within();
+	}
+
+	/// add() without the test: the deviations only grow, so a cell that
+	/// leaves the tolerance stays out, and within() may be asked later.
+	void accumulate(const cv::Vec4f &value, const cv::Vec4d &interpolated)
+	{
 		for (int c = 0; c < 4; ++c)
 			worst_[c] =
 			        std::max(worst_[c], std::abs(double(value[c]) - interpolated[c]));
 		divMin_ = std::min(divMin_, double(value[2]));
 		divMax_ = std::max(divMax_, double(value[2]));
-		return within();
 	}
 
-private:
 	/// u, v and the confidence within their tolerances; the connectedness
 	/// c = clamp(1 - div^2, 0, 1), computed per vertex and interpolated
 	/// over the cell, within tolerance[2] of each vertex's own: off by at
@@ -135,6 +147,7 @@ private:
 		return 2.0 * m * d + d * d + range * range / 4.0 + clampBend <= tolerance_[2];
 	}
 
+private:
 	cv::Vec4f tolerance_;
 	double worst_[4] = { 0.0, 0.0, 0.0, 0.0 };
 	double divMin_ = std::numeric_limits<double>::infinity();
@@ -154,10 +167,15 @@ bool blockIsAffine(const VertexGrid &grid, const Rect &r, const cv::Vec4f &toler
 			                      grid.field(k, r.x0 + r.w, r.y0 + r.h),
 			                      grid.field(k, r.x0, r.y0 + r.h) };
 		const Fan fan(r.w, r.h, corner, grid.field(k, r.x0 + r.w / 2, r.y0 + r.h / 2));
-		for (int j = 0; j <= r.h; ++j)
+		// Blocks lie inside the ring (1 <= vx <= W): a row pointer each,
+		// and the test once a row.
+		for (int j = 0; j <= r.h; ++j) {
+			const cv::Vec4f *row = grid.row(k, r.y0 + j) + (r.x0 - 1);
 			for (int i = 0; i <= r.w; ++i)
-				if (!deviation.add(grid.field(k, r.x0 + i, r.y0 + j), fan.at(i, j)))
-					return false;
+				deviation.accumulate(row[i], fan.at(i, j));
+			if (!deviation.within())
+				return false;
+		}
 	}
 	return true;
 }
