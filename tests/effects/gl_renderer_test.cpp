@@ -641,12 +641,14 @@ TEST_F(GlTest, ARendererGivenOneInputAfterAnotherMatchesAFreshOne)
 	// The renderer keeps its textures and host buffers from one input to
 	// the next. A sequence that shrinks and grows the image count, changes
 	// the size, adds confidence, switches to layers (one field per image)
-	// and to an image without motion must give, at every step, exactly what
-	// a new renderer gives for that input alone.
+	// and to an image without any field must give, at every step, exactly
+	// what a new renderer gives for that input alone.
 	const cv::Size small(120, 90), large(150, 110);
 	BlendInput four = syntheticViews(small, 4);
 	BlendInput two = syntheticViews(small, 2);
 	std::swap(two.images[0], two.images[1]); // other content in the same slots
+	BlendInput still = two;
+	still.fields[0][1] = cv::Mat(); // image 0 is drawn as it is
 	BlendInput three = syntheticViews(large, 3);
 	BlendInput confident = syntheticViews(large, 3);
 	for (int i = 0; i < 3; ++i) {
@@ -684,6 +686,8 @@ TEST_F(GlTest, ARendererGivenOneInputAfterAnotherMatchesAFreshOne)
 	};
 	expectSame(blend(four, { 0.1f, 0.2f, 0.3f, 0.4f }), "4 images");
 	expectSame(blend(two, { 0.7f, 0.3f }), "2 images, same size");
+	expectSame(blend(still, { 1.0f, 0.0f }), "an image without fields");
+	expectSame(blend(two, { 0.6f, 0.4f }), "its fields back");
 	expectSame(blend(three, { 0.2f, 0.5f, 0.3f }), "3 images, larger");
 	expectSame(blend(confident, { 0.2f, 0.5f, 0.3f }), "3 images with confidence");
 	expectSame([&](GlRenderer &gl) { return gl.renderLayers(layers); }, "2 layers");
