@@ -461,16 +461,24 @@ private:
 std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> fields,
                                   const cv::Vec4f &tolerance, int blockSize, int maxBlockSize)
 {
+	std::vector<uint32_t> out;
+	meshIndices(width, height, fields, tolerance, blockSize, maxBlockSize, out);
+	return out;
+}
+
+void meshIndices(int width, int height, std::span<const cv::Mat> fields, const cv::Vec4f &tolerance,
+                 int blockSize, int maxBlockSize, std::vector<uint32_t> &out)
+{
 	const VertexGrid grid(width, height, fields);
 	const int quadCols = grid.cols() - 1;
 	const int quadRows = grid.rows() - 1;
-	std::vector<uint32_t> out;
+	out.clear();
 	MeshBuilder mesh(grid, out);
 	if (!(tolerance[0] > 0.0f) || blockSize < 2 || blockSize % 2 != 0) {
 		out.reserve(std::size_t(quadCols) * quadRows * 6);
 		mesh.quads({ 0, 0, quadCols, quadRows });
 		mesh.write();
-		return out;
+		return;
 	}
 	const int b = blockSize;
 	maxBlockSize = std::max(maxBlockSize, b);
@@ -605,7 +613,6 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
 	line({ 0, 1, 1, quadRows - 2 }, true);
 	line({ quadCols - 1, 1, 1, quadRows - 2 }, true);
 	mesh.write();
-	return out;
 }
 
 } // namespace timeslice::effects

@@ -57,4 +57,10 @@ namespace timeslice::effects {
 std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat> attributes,
                                   const cv::Vec4f &tolerance, int blockSize, int maxBlockSize);
 
+/// \brief meshIndices() into \p out, which is cleared first and keeps its
+/// capacity: building meshes of one size again allocates nothing.
+void meshIndices(int width, int height, std::span<const cv::Mat> attributes,
+                 const cv::Vec4f &tolerance, int blockSize, int maxBlockSize,
+                 std::vector<uint32_t> &out);
+
 } // namespace timeslice::effects

@@ -361,8 +361,12 @@ struct GlRenderer::Impl {
 	std::array<std::array<cv::Mat, 4>, 4> packedFields;
 	std::array<cv::Mat, 4> packedStill;
 	cv::Mat ones;
+	// Each image's index buffer keeps its storage too (meshCapacity bytes),
+	// and the index lists are built in one kept host vector.
 	std::array<Buffer, 4> meshes;
 	std::array<std::size_t, 4> meshIndexCount {};
+	std::array<std::size_t, 4> meshCapacity {};
+	std::vector<uint32_t> meshScratch;
 
 	// Render targets, sized to the input: one colour and warped-motion pair
 	// per layer (created for the first count), the blend before feathering
@@ -583,18 +587,27 @@ void GlRenderer::Impl::packFields(int radius)
 		} else {
 			packedStill[i].release();
 		}
-		const std::vector<uint32_t> indices =
-		        meshIndices(size.width, size.height, packed, bounds, options.blockSize,
-		                    options.maxBlockSize);
-		meshes[i].reset();
-		GLuint buffer = 0;
-		glGenBuffers(1, &buffer);
+		std::vector<uint32_t> &indices = meshScratch;
+		meshIndices(size.width, size.height, packed, bounds, options.blockSize,
+		            options.maxBlockSize, indices);
+		const std::size_t bytes = indices.size() * sizeof(uint32_t);
+		if (!meshes[i].get()) {
+			GLuint buffer = 0;
+			glGenBuffers(1, &buffer);
+			meshes[i] = Buffer(buffer);
+			meshCapacity[i] = 0;
+		}
 		glBindVertexArray(vertexArray.get());
-		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffer);
-		glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)),
-		             indices.data(), GL_STATIC_DRAW);
+		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, meshes[i].get());
+		if (bytes <= meshCapacity[i]) {
+			glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, GLsizeiptr(bytes),
+			                indices.data());
+		} else {
+			glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(bytes), indices.data(),
+			             GL_STATIC_DRAW);
+			meshCapacity[i] = bytes;
+		}
 		glBindVertexArray(0);
-		meshes[i] = Buffer(buffer);
 		meshIndexCount[i] = indices.size();
 	}
 	packedRadius = radius;
@@ -625,7 +638,6 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	hostFields = fieldMatrix;
 	hostConfidence = confidenceList;
 	for (std::size_t i = 0; i < 4; ++i) {
-		meshes[i].reset();
 		meshIndexCount[i] = 0;
 		// Slots this input does not use are freed; packFields() fills or
 		// frees the field slots of the images it has.
@@ -638,6 +650,8 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 			images[i].reset();
 			confidence[i].reset();
 			packedStill[i].release();
+			meshes[i].reset();
+			meshCapacity[i] = 0;
 			continue;
 		}
 		images[i].upload(imageList[i], GL_RGBA8, GL_RGB, GL_UNSIGNED_BYTE);
@@ -654,14 +668,17 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	glFinish();
 	timings.uploadMs = millisecondsSince(start);
 	if (auto failure = glFailure("upload")) {
-		// A texture whose storage failed must not be reused: the next input
-		// makes every texture anew.
+		// A texture or buffer whose storage failed must not be reused: the
+		// next input makes every one anew.
 		count = 0;
 		for (std::size_t i = 0; i < 4; ++i) {
 			images[i].reset();
 			confidence[i].reset();
 			for (InputTexture &t : fields[i])
 				t.reset();
+			meshes[i].reset();
+			meshCapacity[i] = 0;
+			meshIndexCount[i] = 0;
 		}
 		return std::unexpected(*failure);
 	}

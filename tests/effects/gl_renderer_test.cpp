@@ -664,34 +664,41 @@ TEST_F(GlTest, ARendererGivenOneInputAfterAnotherMatchesAFreshOne)
 	layers[0].displacement = realisticField(small, 71, 3.0f);
 	layers[1].displacement = constantField(small, 0.0f, 0.0f);
 
-	auto reused = renderer();
-	ASSERT_TRUE(reused);
-	auto fresh = [&](auto &&draw) {
-		auto gl = renderer();
-		return gl ? draw(*gl) : core::Result<cv::Mat>(cv::Mat());
-	};
-	auto expectSame = [&](auto &&draw, const char *step) {
-		auto got = draw(*reused);
-		auto want = fresh(draw);
-		ASSERT_TRUE(got.has_value()) << step << ": " << got.error().message;
-		ASSERT_TRUE(want.has_value() && !want->empty()) << step;
-		EXPECT_EQ(cv::norm(*got, *want, cv::NORM_INF), 0.0) << step;
-	};
-	auto blend = [](const BlendInput &input, std::vector<float> weights) {
-		return [&input, weights](GlRenderer &gl) -> core::Result<cv::Mat> {
-			if (auto ok = gl.setInput(input); !ok)
-				return std::unexpected(ok.error());
-			return gl.render(weights);
+	// The simplified mesh's index lists grow and shrink from input to
+	// input; the full mesh's stay the size of the image.
+	GlRendererOptions exact;
+	exact.meshTolerance = 0.0f;
+	for (const GlRendererOptions &options : { GlRendererOptions {}, exact }) {
+		SCOPED_TRACE(options.meshTolerance > 0.0f ? "simplified mesh" : "full mesh");
+		auto reused = renderer(options);
+		ASSERT_TRUE(reused);
+		auto fresh = [&](auto &&draw) {
+			auto gl = renderer(options);
+			return gl ? draw(*gl) : core::Result<cv::Mat>(cv::Mat());
 		};
-	};
-	expectSame(blend(four, { 0.1f, 0.2f, 0.3f, 0.4f }), "4 images");
-	expectSame(blend(two, { 0.7f, 0.3f }), "2 images, same size");
-	expectSame(blend(still, { 1.0f, 0.0f }), "an image without fields");
-	expectSame(blend(two, { 0.6f, 0.4f }), "its fields back");
-	expectSame(blend(three, { 0.2f, 0.5f, 0.3f }), "3 images, larger");
-	expectSame(blend(confident, { 0.2f, 0.5f, 0.3f }), "3 images with confidence");
-	expectSame([&](GlRenderer &gl) { return gl.renderLayers(layers); }, "2 layers");
-	expectSame(blend(four, { 0.4f, 0.3f, 0.2f, 0.1f }), "4 images again");
+		auto expectSame = [&](auto &&draw, const char *step) {
+			auto got = draw(*reused);
+			auto want = fresh(draw);
+			ASSERT_TRUE(got.has_value()) << step << ": " << got.error().message;
+			ASSERT_TRUE(want.has_value() && !want->empty()) << step;
+			EXPECT_EQ(cv::norm(*got, *want, cv::NORM_INF), 0.0) << step;
+		};
+		auto blend = [](const BlendInput &input, std::vector<float> weights) {
+			return [&input, weights](GlRenderer &gl) -> core::Result<cv::Mat> {
+				if (auto ok = gl.setInput(input); !ok)
+					return std::unexpected(ok.error());
+				return gl.render(weights);
+			};
+		};
+		expectSame(blend(four, { 0.1f, 0.2f, 0.3f, 0.4f }), "4 images");
+		expectSame(blend(two, { 0.7f, 0.3f }), "2 images, same size");
+		expectSame(blend(still, { 1.0f, 0.0f }), "an image without fields");
+		expectSame(blend(two, { 0.6f, 0.4f }), "its fields back");
+		expectSame(blend(three, { 0.2f, 0.5f, 0.3f }), "3 images, larger");
+		expectSame(blend(confident, { 0.2f, 0.5f, 0.3f }), "3 images with confidence");
+		expectSame([&](GlRenderer &gl) { return gl.renderLayers(layers); }, "2 layers");
+		expectSame(blend(four, { 0.4f, 0.3f, 0.2f, 0.1f }), "4 images again");
+	}
 }
 
 } // namespace
