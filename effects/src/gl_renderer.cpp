@@ -284,6 +284,49 @@ private:
 	GLint internalFormat_ = 0;
 };
 
+/// An image's triangle list, kept from one input to the next as the
+/// textures are: a list that fits the storage the buffer has replaces its
+/// start (glBufferSubData).
+class IndexBuffer
+{
+public:
+	GLuint get() const { return buffer_.get(); }
+	std::size_t count() const { return count_; }
+	void reset()
+	{
+		buffer_.reset();
+		capacity_ = 0;
+		count_ = 0;
+	}
+
+	/// Into the GL_ELEMENT_ARRAY_BUFFER binding of the bound vertex array.
+	void upload(const std::vector<uint32_t> &indices)
+	{
+		if (!buffer_.get()) {
+			GLuint name = 0;
+			glGenBuffers(1, &name);
+			buffer_ = Buffer(name);
+			capacity_ = 0;
+		}
+		const std::size_t bytes = indices.size() * sizeof(uint32_t);
+		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, buffer_.get());
+		if (bytes <= capacity_) {
+			glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, GLsizeiptr(bytes),
+			                indices.data());
+		} else {
+			glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(bytes), indices.data(),
+			             GL_STATIC_DRAW);
+			capacity_ = bytes;
+		}
+		count_ = indices.size();
+	}
+
+private:
+	Buffer buffer_;
+	std::size_t capacity_ = 0; ///< bytes
+	std::size_t count_ = 0; ///< indices of the current list
+};
+
 /// A framebuffer with the 2-D textures \p colours as attachments 0, 1, ...
 /// and \p depth.
 Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth = 0)
@@ -361,11 +404,8 @@ struct GlRenderer::Impl {
 	std::array<std::array<cv::Mat, 4>, 4> packedFields;
 	std::array<cv::Mat, 4> packedStill;
 	cv::Mat ones;
-	// Each image's index buffer keeps its storage too (meshCapacity bytes),
-	// and the index lists are built in one kept host vector.
-	std::array<Buffer, 4> meshes;
-	std::array<std::size_t, 4> meshIndexCount {};
-	std::array<std::size_t, 4> meshCapacity {};
+	// The index lists are built in one kept host vector.
+	std::array<IndexBuffer, 4> meshes;
 	std::vector<uint32_t> meshScratch;
 
 	// Render targets, sized to the input: one colour and warped-motion pair
@@ -379,10 +419,20 @@ struct GlRenderer::Impl {
 	Framebuffer composedTarget, outputTarget;
 	bool drawn = false;
 
+	/// Replaces the input; on any failure (a GL error, or an exception,
+	/// which it rethrows) the renderer is left with no input at all rather
+	/// than half of one.
 	core::Result<void> upload(const std::vector<cv::Mat> &imageList,
 	                          const std::vector<std::vector<cv::Mat>> &fieldMatrix,
 	                          const std::vector<cv::Mat> &confidenceList, bool layers);
+	core::Result<void> replaceInput(const std::vector<cv::Mat> &imageList,
+	                                const std::vector<std::vector<cv::Mat>> &fieldMatrix,
+	                                const std::vector<cv::Mat> &confidenceList, bool layers);
 	void packFields(int radius);
+	/// Frees image slot i: its textures, host buffers and index buffer.
+	void dropImage(std::size_t i);
+	/// No input: every slot freed.
+	void dropInput();
 	void allocateTargets();
 	void allocateLayerTargets(std::size_t layers);
 	core::Result<void> drawTerms(std::span<const float> weights, const RenderOptions &options);
@@ -482,6 +532,25 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 	if (auto failure = glFailure("set-up"))
 		return std::unexpected(*failure);
 	return std::unique_ptr<GlRenderer>(new GlRenderer(std::move(impl)));
+}
+
+void GlRenderer::Impl::dropImage(std::size_t i)
+{
+	images[i].reset();
+	confidence[i].reset();
+	for (std::size_t j = 0; j < 4; ++j) {
+		fields[i][j].reset();
+		packedFields[i][j].release();
+	}
+	packedStill[i].release();
+	meshes[i].reset();
+}
+
+void GlRenderer::Impl::dropInput()
+{
+	count = 0;
+	for (std::size_t i = 0; i < 4; ++i)
+		dropImage(i);
 }
 
 void GlRenderer::Impl::allocateTargets()
@@ -587,28 +656,11 @@ void GlRenderer::Impl::packFields(int radius)
 		} else {
 			packedStill[i].release();
 		}
-		std::vector<uint32_t> &indices = meshScratch;
 		meshIndices(size.width, size.height, packed, bounds, options.blockSize,
-		            options.maxBlockSize, indices);
-		const std::size_t bytes = indices.size() * sizeof(uint32_t);
-		if (!meshes[i].get()) {
-			GLuint buffer = 0;
-			glGenBuffers(1, &buffer);
-			meshes[i] = Buffer(buffer);
-			meshCapacity[i] = 0;
-		}
+		            options.maxBlockSize, meshScratch);
 		glBindVertexArray(vertexArray.get());
-		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, meshes[i].get());
-		if (bytes <= meshCapacity[i]) {
-			glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, GLsizeiptr(bytes),
-			                indices.data());
-		} else {
-			glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(bytes), indices.data(),
-			             GL_STATIC_DRAW);
-			meshCapacity[i] = bytes;
-		}
+		meshes[i].upload(meshScratch);
 		glBindVertexArray(0);
-		meshIndexCount[i] = indices.size();
 	}
 	packedRadius = radius;
 	timings.meshMs = millisecondsSince(start);
@@ -617,6 +669,19 @@ void GlRenderer::Impl::packFields(int radius)
 core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageList,
                                             const std::vector<std::vector<cv::Mat>> &fieldMatrix,
                                             const std::vector<cv::Mat> &confidenceList, bool layers)
+{
+	try {
+		return replaceInput(imageList, fieldMatrix, confidenceList, layers);
+	} catch (...) {
+		dropInput();
+		throw;
+	}
+}
+
+core::Result<void>
+GlRenderer::Impl::replaceInput(const std::vector<cv::Mat> &imageList,
+                               const std::vector<std::vector<cv::Mat>> &fieldMatrix,
+                               const std::vector<cv::Mat> &confidenceList, bool layers)
 {
 	const auto start = Clock::now();
 	drawn = false;
@@ -638,21 +703,15 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	hostFields = fieldMatrix;
 	hostConfidence = confidenceList;
 	for (std::size_t i = 0; i < 4; ++i) {
-		meshIndexCount[i] = 0;
 		// Slots this input does not use are freed; packFields() fills or
 		// frees the field slots of the images it has.
-		for (std::size_t j = 0; j < 4; ++j)
-			if (i >= count || j >= count) {
-				fields[i][j].reset();
-				packedFields[i][j].release();
-			}
 		if (i >= count) {
-			images[i].reset();
-			confidence[i].reset();
-			packedStill[i].release();
-			meshes[i].reset();
-			meshCapacity[i] = 0;
+			dropImage(i);
 			continue;
+		}
+		for (std::size_t j = count; j < 4; ++j) {
+			fields[i][j].reset();
+			packedFields[i][j].release();
 		}
 		images[i].upload(imageList[i], GL_RGBA8, GL_RGB, GL_UNSIGNED_BYTE);
 		const cv::Mat &conf = confidenceList.empty() ? cv::Mat() : confidenceList[i];
@@ -670,16 +729,7 @@ core::Result<void> GlRenderer::Impl::upload(const std::vector<cv::Mat> &imageLis
 	if (auto failure = glFailure("upload")) {
 		// A texture or buffer whose storage failed must not be reused: the
 		// next input makes every one anew.
-		count = 0;
-		for (std::size_t i = 0; i < 4; ++i) {
-			images[i].reset();
-			confidence[i].reset();
-			for (InputTexture &t : fields[i])
-				t.reset();
-			meshes[i].reset();
-			meshCapacity[i] = 0;
-			meshIndexCount[i] = 0;
-		}
+		dropInput();
 		return std::unexpected(*failure);
 	}
 	return {};
@@ -765,7 +815,7 @@ core::Result<void> GlRenderer::Impl::drawTerms(std::span<const float> weights,
 		glUniform1i(uniform(mesh, "termCount"), terms);
 		glUniform3f(uniform(mesh, "scales"), scales[0], scales[1], scales[2]);
 		glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, meshes[i].get());
-		glDrawElements(GL_TRIANGLES, GLsizei(meshIndexCount[i]), GL_UNSIGNED_INT, nullptr);
+		glDrawElements(GL_TRIANGLES, GLsizei(meshes[i].count()), GL_UNSIGNED_INT, nullptr);
 	}
 	glDisable(GL_DEPTH_TEST);
 	if (clipControl)
@@ -917,7 +967,7 @@ cv::Size GlRenderer::size() const
 
 std::size_t GlRenderer::triangleCount(std::size_t i) const
 {
-	return i < 4 ? impl_->meshIndexCount[i] / 3 : 0;
+	return i < 4 ? impl_->meshes[i].count() / 3 : 0;
 }
 
 const GlTimings &GlRenderer::timings() const
