@@ -90,7 +90,12 @@ public:
 	GlRenderer &operator=(const GlRenderer &) = delete;
 
 	/// \brief Uploads images, fields and confidence, and builds each image's
-	/// mesh (simplified over all of its fields).
+	/// mesh (simplified over all of its fields), replacing the current
+	/// input. Textures of the size they already have, and host and index
+	/// buffers large enough, are refilled rather than made anew (software
+	/// GL faults new memory in page by page, at 1080p slower than the copy).
+	/// An invalid input leaves the current one; a failure during the upload
+	/// leaves none.
 	/// \retval core::ErrorCode::InvalidArgument As BlendInput::check().
 	/// \retval core::ErrorCode::IoError GL failed (GL_OUT_OF_MEMORY, ...).
 	core::Result<void> setInput(const BlendInput &input);
