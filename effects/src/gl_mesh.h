@@ -58,7 +58,7 @@ std::vector<uint32_t> meshIndices(int width, int height, std::span<const cv::Mat
                                   const cv::Vec4f &tolerance, int blockSize, int maxBlockSize);
 
 /// \brief meshIndices() into \p out, which is cleared first and keeps its
-/// capacity: building meshes of one size again allocates nothing.
+/// capacity: a caller building meshes again reuses the list's memory.
 void meshIndices(int width, int height, std::span<const cv::Mat> attributes,
                  const cv::Vec4f &tolerance, int blockSize, int maxBlockSize,
                  std::vector<uint32_t> &out);

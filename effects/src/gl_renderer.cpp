@@ -638,14 +638,14 @@ void GlRenderer::Impl::packFields(int radius)
 	for (std::size_t i = 0; i < count; ++i) {
 		const cv::Mat &conf = hostConfidence.empty() ? noConfidence : hostConfidence[i];
 		std::vector<cv::Mat> packed;
-		for (std::size_t j = 0; j < count; ++j) {
-			const cv::Mat &f = hostFields[i][j];
-			if (f.empty() || (i == j) != layerMode) {
+		for (std::size_t j = 0; j < fields[i].size(); ++j) {
+			// Slots of fields this input does not have are freed.
+			if (j >= count || hostFields[i][j].empty() || (i == j) != layerMode) {
 				fields[i][j].reset();
 				packedFields[i][j].release();
 				continue;
 			}
-			packField(f, conf, radius, size, packedFields[i][j]);
+			packField(hostFields[i][j], conf, radius, size, packedFields[i][j]);
 			packed.push_back(packedFields[i][j]);
 			fields[i][j].upload(packed.back(), GL_RGBA32F, GL_RGBA, GL_FLOAT);
 		}
@@ -703,15 +703,11 @@ GlRenderer::Impl::replaceInput(const std::vector<cv::Mat> &imageList,
 	hostFields = fieldMatrix;
 	hostConfidence = confidenceList;
 	for (std::size_t i = 0; i < 4; ++i) {
-		// Slots this input does not use are freed; packFields() fills or
-		// frees the field slots of the images it has.
+		// Slots of images this input does not have are freed; packFields()
+		// fills or frees the field slots of the images it has.
 		if (i >= count) {
 			dropImage(i);
 			continue;
-		}
-		for (std::size_t j = count; j < 4; ++j) {
-			fields[i][j].reset();
-			packedFields[i][j].release();
 		}
 		images[i].upload(imageList[i], GL_RGBA8, GL_RGB, GL_UNSIGNED_BYTE);
 		const cv::Mat &conf = confidenceList.empty() ? cv::Mat() : confidenceList[i];

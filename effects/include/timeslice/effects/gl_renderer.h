@@ -91,9 +91,10 @@ public:
 
 	/// \brief Uploads images, fields and confidence, and builds each image's
 	/// mesh (simplified over all of its fields), replacing the current
-	/// input. Textures of the size they already have, and host and index
-	/// buffers large enough, are refilled rather than made anew (software
-	/// GL faults new memory in page by page, at 1080p slower than the copy).
+	/// input. Textures and host buffers of the size they already have, and
+	/// index buffers large enough, are refilled rather than made anew
+	/// (software GL faults new memory in page by page, at 1080p slower than
+	/// the copy).
 	/// An invalid input leaves the current one; a failure during the upload
 	/// leaves none.
 	/// \retval core::ErrorCode::InvalidArgument As BlendInput::check().
