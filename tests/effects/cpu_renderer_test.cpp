@@ -254,7 +254,7 @@ TEST(CpuRenderer, FasterPixelsWinAtFoldOversBetweenTwoImages)
 	}
 }
 
-TEST(CpuRenderer, StretchedRegionsHaveLowConnectednessAndTheOtherImageDominates)
+TEST(CpuRenderer, StretchedRegionsCountWithTheConnectednessFloor)
 {
 	const cv::Size size(100, 60);
 	const cv::Mat background = texturedImage(size, 10, 0);
@@ -262,24 +262,39 @@ TEST(CpuRenderer, StretchedRegionsHaveLowConnectednessAndTheOtherImageDominates)
 	                                  { 250, 10, 240 });
 	const float alpha = 0.5f;
 	// A's square moves by 5 and leaves [30, 35) behind, covered by A's
-	// stretched triangles, whose connectedness is low.
+	// stretched triangles between the columns 29 and 30 (drawn at 29 and 35),
+	// whose vertices have connectedness 0.
 	const cv::Mat c = connectedness(alpha * s.flowAToB, 2);
 	for (int y = 22; y < 38; ++y) {
-		EXPECT_LT(c.at<float>(y, 29), 0.1f);
-		EXPECT_LT(c.at<float>(y, 30), 0.1f);
+		EXPECT_EQ(c.at<float>(y, 29), 0.0f);
+		EXPECT_EQ(c.at<float>(y, 30), 0.0f);
 	}
-	RenderOptions options;
-	options.feather = false;
-	const cv::Mat out = interpolateOrDie(s, alpha, options);
-	ASSERT_FALSE(out.empty());
-	// B shows the background there with full connectedness and dominates.
-	for (int y = 22; y < 38; ++y)
-		for (int x = 31; x < 35; ++x)
-			EXPECT_LE(cv::norm(cv::Vec3d(out.at<cv::Vec3b>(y, x)) -
-			                           cv::Vec3d(background.at<cv::Vec3b>(y, x)),
-			                   cv::NORM_INF),
-			          6.0)
-			        << x << "," << y;
+	// B shows its unmoved background there with connectedness 1, so the
+	// output is (f A_s + B) / (1 + f) for the floor f, A_s being A sampled
+	// along the stretched triangle: with f = 0, B alone.
+	for (float floor : { 0.0f, 0.1f, 0.3f }) {
+		RenderOptions options;
+		options.feather = false;
+		options.minConnectedness = floor;
+		const cv::Mat out = interpolateOrDie(s, alpha, options);
+		ASSERT_FALSE(out.empty());
+		double worst = 0.0;
+		for (int y = 22; y < 38; ++y)
+			for (int x = 31; x < 35; ++x) {
+				const double l = (x - 29) / 6.0;
+				const cv::Vec3d sampled =
+				        (1.0 - l) * cv::Vec3d(s.a.at<cv::Vec3b>(y, 29)) +
+				        l * cv::Vec3d(s.a.at<cv::Vec3b>(y, 30));
+				const cv::Vec3d expected =
+				        (floor * sampled + cv::Vec3d(s.b.at<cv::Vec3b>(y, x))) /
+				        (1.0 + floor);
+				worst = std::max(
+				        worst,
+				        cv::norm(cv::Vec3d(out.at<cv::Vec3b>(y, x)) - expected,
+				                 cv::NORM_INF));
+			}
+		EXPECT_LE(worst, 0.51) << "floor " << floor;
+	}
 }
 
 TEST(CpuRenderer, ConnectednessKnownAnswers)
