@@ -272,10 +272,10 @@ TEST(CpuRenderer, StretchedRegionsCountWithTheConnectednessFloor)
 	// B shows its unmoved background there with connectedness 1, so the
 	// output is (f A_s + B) / (1 + f) for the floor f, A_s being A sampled
 	// along the stretched triangle: with f = 0, B alone.
-	for (float floor : { 0.0f, 0.1f, 0.3f }) {
+	for (float floorC : { 0.0f, 0.1f, 0.3f }) {
 		RenderOptions options;
 		options.feather = false;
-		options.minConnectedness = floor;
+		options.minConnectedness = floorC;
 		const cv::Mat out = interpolateOrDie(s, alpha, options);
 		ASSERT_FALSE(out.empty());
 		double worst = 0.0;
@@ -286,14 +286,14 @@ TEST(CpuRenderer, StretchedRegionsCountWithTheConnectednessFloor)
 				        (1.0 - l) * cv::Vec3d(s.a.at<cv::Vec3b>(y, 29)) +
 				        l * cv::Vec3d(s.a.at<cv::Vec3b>(y, 30));
 				const cv::Vec3d expected =
-				        (floor * sampled + cv::Vec3d(s.b.at<cv::Vec3b>(y, x))) /
-				        (1.0 + floor);
+				        (floorC * sampled + cv::Vec3d(s.b.at<cv::Vec3b>(y, x))) /
+				        (1.0 + floorC);
 				worst = std::max(
 				        worst,
 				        cv::norm(cv::Vec3d(out.at<cv::Vec3b>(y, x)) - expected,
 				                 cv::NORM_INF));
 			}
-		EXPECT_LE(worst, 0.51) << "floor " << floor;
+		EXPECT_LE(worst, 0.51) << "floor " << floorC;
 	}
 }
 
