@@ -270,9 +270,10 @@ TEST(CpuRenderer, StretchedRegionsCountWithTheConnectednessFloor)
 		EXPECT_EQ(c.at<float>(y, 30), 0.0f);
 	}
 	// B shows its unmoved background there with connectedness 1, so the
-	// output is (f A_s + B) / (1 + f) for the floor f, A_s being A sampled
-	// along the stretched triangle: with f = 0, B alone.
-	for (float floorC : { 0.0f, 0.1f, 0.3f }) {
+	// output is (f A_s + B) / (1 + f) for the floor f (none, the default, a
+	// high one), A_s being A sampled along the stretched triangle: with
+	// f = 0, B alone.
+	for (float floorC : { 0.0f, RenderOptions {}.minConnectedness, 0.3f }) {
 		RenderOptions options;
 		options.feather = false;
 		options.minConnectedness = floorC;

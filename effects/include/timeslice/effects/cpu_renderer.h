@@ -17,14 +17,14 @@ struct RenderOptions {
 	/// connectedness c = 1 - div(d)^2; > 1 gives the "slightly larger support".
 	int connectednessRadius = 2;
 	/// Floor on the connectedness: a stretched layer is discounted at most
-	/// 10:1 against a connected one, and a pixel covered only by stretched
-	/// triangles still shows the image rather than black. With solved fields
-	/// a stretch is often where both layers are uncertain, and there the
-	/// average of the two beats trusting one: 0.1 scores better than 0.02 on
-	/// 89 of the 112 evaluation cases, worse on none (about 0.1 dB on
-	/// average), where 0.3 and 1 (no connectedness) lose up to 0.17 and
-	/// 0.9 dB on some.
-	float minConnectedness = 0.1f;
+	/// about 7:1 against a connected one, and a pixel covered only by
+	/// stretched triangles still shows the image rather than black. With
+	/// solved fields a stretch is often where both layers are uncertain, and
+	/// there the average of the two beats trusting one: against a floor of
+	/// 0.02, 0.15 scores better on 91 of the 112 evaluation cases and worse
+	/// on none (0.14 dB on average), where 0.2, 0.3 and 1 (no connectedness)
+	/// lose up to 0.04, 0.17 and 0.9 dB on some.
+	float minConnectedness = 0.15f;
 	/// Feathering (ch. 5.3): pixels where the warped motion changes by more
 	/// than featherThreshold pixels between neighbours get a 3x3 low-pass.
 	bool feather = true;
