@@ -282,10 +282,8 @@ TEST(CpuRenderer, StretchedRegionsCountWithTheConnectednessFloor)
 		double worst = 0.0;
 		for (int y = 22; y < 38; ++y)
 			for (int x = 31; x < 35; ++x) {
-				const double l = (x - 29) / 6.0;
-				const cv::Vec3d sampled =
-				        (1.0 - l) * cv::Vec3d(s.a.at<cv::Vec3b>(y, 29)) +
-				        l * cv::Vec3d(s.a.at<cv::Vec3b>(y, 30));
+				// Drawn from 29 to 35, the triangle samples 29 + (x - 29) / 6.
+				const cv::Vec3d sampled = bilinear(s.a, 29 + (x - 29) / 6.0, y);
 				const cv::Vec3d expected =
 				        (floorC * sampled + cv::Vec3d(s.b.at<cv::Vec3b>(y, x))) /
 				        (1.0 + floorC);
