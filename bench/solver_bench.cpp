@@ -145,17 +145,29 @@ void BM_Diffusion(benchmark::State &state)
 		        check(core::diffuseField(flow, pair().a, {}, known, kOptions.diffusion)));
 }
 
-void solvePreset(benchmark::State &state, core::Preset preset)
+void solve(benchmark::State &state, const core::SolverOptions &options)
 {
-	auto solver =
-	        check(core::CorrespondenceSolver::create(core::SolverOptions::forPreset(preset)));
+	auto solver = check(core::CorrespondenceSolver::create(options));
 	for (auto _ : state)
 		benchmark::DoNotOptimize(check(solver->solve(pair().a, pair().b)));
+}
+
+void solvePreset(benchmark::State &state, core::Preset preset)
+{
+	solve(state, core::SolverOptions::forPreset(preset));
 }
 
 void BM_PairPerceptual(benchmark::State &state)
 {
 	solvePreset(state, core::Preset::Perceptual);
+}
+/// The perceptual preset without its photometric refinement: what the
+/// refinement costs.
+void BM_PairPerceptualUnrefined(benchmark::State &state)
+{
+	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Perceptual);
+	options.photometricRefinement = 0;
+	solve(state, options);
 }
 void BM_PairHybrid(benchmark::State &state)
 {
@@ -197,6 +209,7 @@ BENCHMARK(BM_Matching)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TransletsAndMerge)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Diffusion)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PairPerceptual)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PairPerceptualUnrefined)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PairHybrid)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PairDis)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderPair)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -220,10 +233,11 @@ public:
 		std::printf("\nRatio to OpenCV DIS (both directions, same run, %.1f ms):\n",
 		            dis->second);
 		for (const char *name :
-		     { "BM_PairPerceptual/real_time", "BM_PairHybrid/real_time" }) {
+		     { "BM_PairPerceptual/real_time", "BM_PairPerceptualUnrefined/real_time",
+		       "BM_PairHybrid/real_time" }) {
 			const auto it = realMs_.find(name);
 			if (it != realMs_.end())
-				std::printf("  %-28s %8.1f ms  %6.2fx DIS\n", name, it->second,
+				std::printf("  %-38s %8.1f ms  %6.2fx DIS\n", name, it->second,
 				            it->second / dis->second);
 		}
 	}

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <future>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
@@ -88,6 +89,11 @@ Validation SolverOptions::validate()
 		own.validity = Validity::Invalid;
 		own.message += "photometricAdopt must be >= 0; ";
 	}
+	if (photometricRefinement < 0 || photometricRefinement > 100 ||
+	    !(photometricHuber > 0.0f)) {
+		own.validity = Validity::Invalid;
+		own.message += "photometricRefinement must be in [0, 100], photometricHuber > 0; ";
+	}
 	if (fusionRadius < 0 || fusionRadius > 32 || !std::isfinite(fusionMargin) ||
 	    !(fusionConsistencyWeight >= 0.0f) || !(fusionConsistencyCap > 0.0f) ||
 	    !(fusionMinConsistentFraction >= 0.0f && fusionMinConsistentFraction <= 1.0f)) {
@@ -126,6 +132,7 @@ namespace {
 struct Prepared {
 	cv::Mat image;
 	cv::Mat greyF; ///< CV_32F grey, lightly blurred: the photometric check's input.
+	cv::Mat gradX, gradY; ///< CV_32F derivatives of greyF, grey levels per pixel.
 	EdgletSet edglets;
 	Segmentation segmentation;
 	cv::Mat descriptors;
@@ -167,6 +174,10 @@ Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
 	cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
 	grey.convertTo(p.greyF, CV_32F);
 	cv::GaussianBlur(p.greyF, p.greyF, cv::Size(5, 5), 1.0);
+	if (options.photometricRefinement > 0) {
+		cv::Sobel(p.greyF, p.gradX, CV_32F, 1, 0, 3, 1.0 / 8.0);
+		cv::Sobel(p.greyF, p.gradY, CV_32F, 0, 1, 3, 1.0 / 8.0);
+	}
 	p.points.reserve(p.edglets.edglets.size());
 	for (const Edglet &e : p.edglets.edglets)
 		p.points.push_back(e.position);
@@ -181,28 +192,46 @@ cv::Point2f apply(const cv::Matx33d &h, cv::Point2f p)
 	return cv::Point2f(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
 }
 
+/// Bilinear interpolation weights of a point in an image.
+struct Bilinear {
+	int x0 = 0, y0 = 0;
+	float fx = 0.0f, fy = 0.0f;
+
+	float at(const cv::Mat &m) const
+	{
+		const float *r0 = m.ptr<float>(y0) + x0;
+		const float *r1 = m.ptr<float>(y0 + 1) + x0;
+		return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) +
+		       fy * ((1 - fx) * r1[0] + fx * r1[1]);
+	}
+};
+
+/// The bilinear footprint of \p q in an image of \p size (at least 2x2);
+/// false where q lies outside [0, cols - 1] x [0, rows - 1].
+bool footprint(cv::Size size, cv::Point2f q, Bilinear &b)
+{
+	if (!(q.x >= 0.0f && q.y >= 0.0f && q.x <= static_cast<float>(size.width - 1) &&
+	      q.y <= static_cast<float>(size.height - 1)))
+		return false;
+	b.x0 = std::min(static_cast<int>(q.x), size.width - 2);
+	b.y0 = std::min(static_cast<int>(q.y), size.height - 2);
+	b.fx = q.x - b.x0;
+	b.fy = q.y - b.y0;
+	return true;
+}
+
 /// Mean truncated grey difference |A(p) - B(H p)| over \p samples.
 float photometricCost(const cv::Mat &greyA, const cv::Mat &greyB,
                       const std::vector<cv::Point> &samples, const cv::Matx33d &h, float truncation)
 {
 	double sum = 0.0;
-	const float maxX = static_cast<float>(greyB.cols - 1),
-	            maxY = static_cast<float>(greyB.rows - 1);
+	Bilinear b;
 	for (const cv::Point &p : samples) {
 		const cv::Point2f q =
 		        apply(h, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)));
-		float cost = truncation;
-		if (q.x >= 0.0f && q.y >= 0.0f && q.x <= maxX && q.y <= maxY) {
-			const int x0 = std::min(static_cast<int>(q.x), greyB.cols - 2);
-			const int y0 = std::min(static_cast<int>(q.y), greyB.rows - 2);
-			const float fx = q.x - x0, fy = q.y - y0;
-			const float *r0 = greyB.ptr<float>(y0) + x0;
-			const float *r1 = greyB.ptr<float>(y0 + 1) + x0;
-			const float b = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) +
-			                fy * ((1 - fx) * r1[0] + fx * r1[1]);
-			cost = std::min(truncation, std::abs(greyA.at<float>(p) - b));
-		}
-		sum += cost;
+		sum += footprint(greyB.size(), q, b)
+		               ? std::min(truncation, std::abs(greyA.at<float>(p) - b.at(greyB)))
+		               : truncation;
 	}
 	return samples.empty() ? truncation : static_cast<float>(sum / samples.size());
 }
@@ -213,10 +242,9 @@ float photometricCost(const cv::Mat &greyA, const cv::Mat &greyB,
 /// truncated grey difference after warping). Matching can go wrong on
 /// repetitive texture and at occlusions (seed ch. 6 names "identifying
 /// invalid correspondences" as the open problem); the images themselves tell
-/// which of the nearby motions is right. Returns, per segment, whether it kept
-/// its own translet (only those keep their inlier edglets as boundary values).
-std::vector<bool> verifySegments(TransletSet &translets, const Prepared &from, const Prepared &to,
-                                 const SolverOptions &options)
+/// which of the nearby motions is right.
+void verifySegments(TransletSet &translets, const Prepared &from, const Prepared &to,
+                    const SolverOptions &options)
 {
 	const Segmentation &seg = from.segmentation;
 	// The identity is one more candidate translet.
@@ -263,12 +291,127 @@ std::vector<bool> verifySegments(TransletSet &translets, const Prepared &from, c
 			chosen[s] = best;
 		}
 	});
-	std::vector<bool> keptOwn(seg.count);
-	for (int s = 0; s < seg.count; ++s) {
-		keptOwn[s] = chosen[s] == translets.transletOfSegment[s];
-		translets.transletOfSegment[s] = chosen[s];
+	translets.transletOfSegment = std::move(chosen);
+}
+
+/// Fewest sample pixels a segment needs for its six affine parameters to be
+/// refined (four per parameter).
+constexpr int kMinRefinementSamples = 24;
+
+/// Gauss-Newton refinement of an affine transform from A to B on the
+/// sample pixels of one segment: minimises the Huber-weighted grey
+/// difference B(H p) - A(p), with a little Levenberg-Marquardt damping. The
+/// parameters are taken about the samples' centroid, which keeps the normal
+/// equations well conditioned. Stops early where the samples no longer
+/// determine the parameters (a flat segment, too few samples inside B) or
+/// the step is below a thousandth of a pixel.
+cv::Matx33d refineAffine(const Prepared &from, const Prepared &to,
+                         const std::vector<cv::Point> &samples, const cv::Matx33d &h,
+                         const SolverOptions &options)
+{
+	cv::Point2d c(0.0, 0.0);
+	for (const cv::Point &p : samples)
+		c += cv::Point2d(p.x, p.y);
+	c *= 1.0 / static_cast<double>(samples.size());
+	// q = M (p - c) + t with M the linear part of h and t = h(c).
+	cv::Vec6d theta(h(0, 0), h(0, 1), h(0, 0) * c.x + h(0, 1) * c.y + h(0, 2), h(1, 0), h(1, 1),
+	                h(1, 0) * c.x + h(1, 1) * c.y + h(1, 2));
+	const double k = options.photometricHuber;
+	Bilinear b;
+	for (int it = 0; it < options.photometricRefinement; ++it) {
+		cv::Matx66d normal = cv::Matx66d::zeros();
+		cv::Vec6d gradient(0, 0, 0, 0, 0, 0);
+		int used = 0;
+		for (const cv::Point &p : samples) {
+			const double dx = p.x - c.x, dy = p.y - c.y;
+			const cv::Point2f q(
+			        static_cast<float>(theta[0] * dx + theta[1] * dy + theta[2]),
+			        static_cast<float>(theta[3] * dx + theta[4] * dy + theta[5]));
+			if (!footprint(to.greyF.size(), q, b))
+				continue;
+			const double r = b.at(to.greyF) - from.greyF.at<float>(p);
+			const double gx = b.at(to.gradX), gy = b.at(to.gradY);
+			const double w = std::abs(r) <= k ? 1.0 : k / std::abs(r);
+			const cv::Vec6d j(gx * dx, gx * dy, gx, gy * dx, gy * dy, gy);
+			normal += w * j * j.t();
+			gradient += w * r * j;
+			++used;
+		}
+		if (used < kMinRefinementSamples)
+			break;
+		for (int i = 0; i < 6; ++i)
+			normal(i, i) = normal(i, i) * 1.01 + 1e-6;
+		cv::Vec6d step;
+		if (!cv::solve(normal, -gradient, step, cv::DECOMP_CHOLESKY))
+			break;
+		theta += step;
+		if (std::abs(step[2]) + std::abs(step[5]) < 1e-3)
+			break;
 	}
-	return keptOwn;
+	return cv::Matx33d(theta[0], theta[1], theta[2] - theta[0] * c.x - theta[1] * c.y, theta[3],
+	                   theta[4], theta[5] - theta[3] * c.x - theta[4] * c.y, 0.0, 0.0, 1.0);
+}
+
+/// Photometric refinement after the verification: each segment's affine
+/// transform refined on its own pixels (refineAffine), kept where it
+/// explains them better (lower photometricCost) and stays plausible (scale
+/// change within translets.maxScaleChange). A refined segment gets a
+/// translet of its own; of its former translet's inliers it keeps those
+/// within translets.ransacThreshold of the refined transform, moved onto it
+/// (a match lands on a whole edglet position of B, the refined transform
+/// between them).
+void refineSegments(TransletSet &translets, const Prepared &from, const Prepared &to,
+                    std::vector<cv::Point2f> &pointsB, const SolverOptions &options)
+{
+	const Segmentation &seg = from.segmentation;
+	std::vector<std::optional<cv::Matx33d>> refined(seg.count);
+	cv::parallel_for_(cv::Range(0, seg.count), [&](const cv::Range &range) {
+		for (int s = range.start; s < range.end; ++s) {
+			const Translet &t = translets.translets[translets.transletOfSegment[s]];
+			const cv::Matx33d &h = t.bFromA;
+			if (!t.valid || from.samples[s].size() < size_t(kMinRefinementSamples) ||
+			    h(2, 0) != 0.0 || h(2, 1) != 0.0 || h(2, 2) != 1.0)
+				continue;
+			const cv::Matx33d r = refineAffine(from, to, from.samples[s], h, options);
+			const cv::Matx22d m(r(0, 0), r(0, 1), r(1, 0), r(1, 1));
+			cv::Vec2d sv;
+			cv::SVD::compute(m, sv, cv::SVD::NO_UV);
+			const double maxScale = options.translets.maxScaleChange;
+			if (!(cv::determinant(m) > 0.0 && sv[0] <= maxScale &&
+			      sv[1] >= 1.0 / maxScale))
+				continue;
+			const float before = photometricCost(from.greyF, to.greyF, from.samples[s],
+			                                     h, options.photometricTruncation);
+			const float after = photometricCost(from.greyF, to.greyF, from.samples[s],
+			                                    r, options.photometricTruncation);
+			if (after < before)
+				refined[s] = r;
+		}
+	});
+	const float threshold = static_cast<float>(options.translets.ransacThreshold);
+	for (int s = 0; s < seg.count; ++s) {
+		if (!refined[s])
+			continue;
+		const Translet &former = translets.translets[translets.transletOfSegment[s]];
+		Translet own;
+		own.valid = true;
+		own.segments = { s };
+		own.bFromA = *refined[s];
+		for (int i : former.inliers) {
+			const cv::Point2f p = from.points[i];
+			if (seg.labels.at<int>(cvRound(p.y), cvRound(p.x)) != s)
+				continue;
+			own.edglets.push_back(i);
+			const cv::Point2f q = apply(own.bFromA, p);
+			const cv::Point2f d = q - pointsB[i];
+			if (std::hypot(d.x, d.y) <= threshold) {
+				own.inliers.push_back(i);
+				pointsB[i] = q;
+			}
+		}
+		translets.transletOfSegment[s] = static_cast<int>(translets.translets.size());
+		translets.translets.push_back(std::move(own));
+	}
 }
 
 cv::Point2f centroid(const std::vector<cv::Point2f> &polygon)
@@ -366,22 +509,25 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 		}
 	}
 	*transletsOut = static_cast<int>(translets.translets.size());
-	const std::vector<bool> keptOwn =
-	        options.photometricCheck ? verifySegments(translets, from, to, options)
-	                                 : std::vector<bool>(from.segmentation.count, true);
+	if (options.photometricCheck)
+		verifySegments(translets, from, to, options);
+	if (options.photometricRefinement > 0)
+		refineSegments(translets, from, to, pointsB, options);
 
 	DenseField dense = denseFieldFromTranslets(translets, from.segmentation);
 
-	// Inlier edglets keep their exact matched motion as boundary values,
-	// where their segment kept their translet.
+	// Inlier edglets keep their matched motion (moved onto the refined
+	// transform where their segment was refined) as boundary values, where
+	// their segment still has their translet.
 	cv::Mat fixed = cv::Mat::zeros(dense.flow.size(), CV_8U);
-	for (const Translet &t : translets.translets) {
-		if (!t.valid)
+	for (size_t t = 0; t < translets.translets.size(); ++t) {
+		if (!translets.translets[t].valid)
 			continue;
-		for (int i : t.inliers) {
+		for (int i : translets.translets[t].inliers) {
 			const cv::Point2f p = from.points[i];
 			const int x = cvRound(p.x), y = cvRound(p.y);
-			if (!keptOwn[from.segmentation.labels.at<int>(y, x)])
+			if (translets.transletOfSegment[from.segmentation.labels.at<int>(y, x)] !=
+			    static_cast<int>(t))
 				continue;
 			dense.flow.at<cv::Vec2f>(y, x) =
 			        cv::Vec2f(pointsB[i].x - p.x, pointsB[i].y - p.y);
@@ -565,6 +711,11 @@ Result<std::pair<cv::Mat, cv::Mat>> solvePerceptual(const cv::Mat &a, const cv::
 		cv::resize(b, hb, half, 0, 0, cv::INTER_AREA);
 		SolverOptions coarse = options;
 		coarse.outerIterations = options.coarseIterations;
+		// Refined on a coarse level, a segment of uniform colour slides to
+		// wherever the colour matches and misleads the next level's
+		// matching (measured on the temple ring at k+-2): refinement is a
+		// polish of the full-size field only.
+		coarse.photometricRefinement = 0;
 		coarse.edglets.minEdglets = std::max(1, options.edglets.minEdglets / 2);
 		coarse.edglets.targetEdglets =
 		        std::max(coarse.edglets.minEdglets, options.edglets.targetEdglets / 2);

@@ -36,6 +36,8 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 		{ "photometricTruncation", &o.photometricTruncation },
 		{ "photometricMargin", &o.photometricMargin },
 		{ "photometricAdopt", &o.photometricAdopt },
+		{ "photometricRefinement", &o.photometricRefinement },
+		{ "photometricHuber", &o.photometricHuber },
 		{ "fusionRadius", &o.fusionRadius },
 		{ "fusionMargin", &o.fusionMargin },
 		{ "fusionConsistencyWeight", &o.fusionConsistencyWeight },

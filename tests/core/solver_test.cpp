@@ -229,3 +229,45 @@ TEST(Solver, ConstraintsReachBeyondTheSearchRadius)
 	EXPECT_LT(meanEpe(corrected->flowAToB(inner), 70.0f, 0.0f, 0), 1.0);
 	EXPECT_LT(meanEpe(corrected->flowBToA(inner + cv::Point(70, 0)), -70.0f, 0.0f, 0), 1.0);
 }
+
+TEST(Solver, PhotometricRefinementSharpensAnAffineMotion)
+{
+	// B is A rotated by 3 degrees, scaled by 1.03 and shifted by a fraction
+	// of a pixel: A(p) corresponds to B(M p), so d_AB(p) = M p - p. Edglet
+	// matches land on whole edglet positions; refining each segment's
+	// transform on its pixels recovers the sub-pixel motion.
+	const cv::Size size(320, 240);
+	const cv::Mat a = test::texturedImage(size, 5, 16);
+	cv::Mat m = cv::getRotationMatrix2D(cv::Point2f(160.0f, 120.0f), 3.0, 1.03);
+	m.at<double>(0, 2) += 2.3;
+	m.at<double>(1, 2) -= 1.6;
+	cv::Mat b;
+	cv::warpAffine(a, b, m, size, cv::INTER_LINEAR, cv::BORDER_REFLECT);
+	cv::Mat truth(size, CV_32FC2);
+	for (int y = 0; y < size.height; ++y)
+		for (int x = 0; x < size.width; ++x) {
+			const double *r0 = m.ptr<double>(0), *r1 = m.ptr<double>(1);
+			truth.at<cv::Vec2f>(y, x) =
+			        cv::Vec2f(static_cast<float>(r0[0] * x + r0[1] * y + r0[2] - x),
+			                  static_cast<float>(r1[0] * x + r1[1] * y + r1[2] - y));
+		}
+	const cv::Rect inner(32, 32, size.width - 64, size.height - 64);
+	auto epe = [&](const cv::Mat &flow) {
+		cv::Mat diff = flow(inner) - truth(inner);
+		std::vector<cv::Mat> uv;
+		cv::split(diff, uv);
+		cv::Mat magnitude;
+		cv::magnitude(uv[0], uv[1], magnitude);
+		return cv::mean(magnitude)[0];
+	};
+	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Perceptual);
+	ASSERT_GT(options.photometricRefinement, 0);
+	auto refined = core::CorrespondenceSolver::create(options).value()->solve(a, b);
+	options.photometricRefinement = 0;
+	auto unrefined = core::CorrespondenceSolver::create(options).value()->solve(a, b);
+	ASSERT_TRUE(refined && unrefined);
+	const double before = epe(unrefined->flowAToB), after = epe(refined->flowAToB);
+	std::printf("mean end-point error: %.3f px unrefined, %.3f px refined\n", before, after);
+	EXPECT_LT(after, 0.3);
+	EXPECT_LT(after, 0.5 * before);
+}

@@ -66,6 +66,13 @@ struct SolverOptions {
 	/// A segment with no valid transform of its own adopts a neighbour's
 	/// only below this mean grey difference (else diffusion fills it).
 	float photometricAdopt = 6.0f;
+	/// Photometric refinement, at the full size: after the verification each
+	/// segment's affine transform is refined by up to this many
+	/// Gauss-Newton steps on its own pixels (grey difference, Huber weights
+	/// beyond photometricHuber grey levels), kept where it lowers the
+	/// verification's cost; 0 = off.
+	int photometricRefinement = 5;
+	float photometricHuber = 10.0f;
 	/// Forward-backward consistency tolerance for the validity mask, pixels.
 	float consistencyTolerance = 1.5f;
 	/// Hybrid: per-pixel fusion of the perceptual field with OpenCV DIS by
