@@ -711,10 +711,11 @@ Result<std::pair<cv::Mat, cv::Mat>> solvePerceptual(const cv::Mat &a, const cv::
 		cv::resize(b, hb, half, 0, 0, cv::INTER_AREA);
 		SolverOptions coarse = options;
 		coarse.outerIterations = options.coarseIterations;
-		// Refined on a coarse level, a segment of uniform colour slides to
-		// wherever the colour matches and misleads the next level's
-		// matching (measured on the temple ring at k+-2): refinement is a
-		// polish of the full-size field only.
+		// Refined on a coarse level, a segment of uniform colour can slide
+		// to wherever its colour matches and mislead the next level's
+		// matching; on the wide baselines (temple ring k+-2, Middlebury
+		// 2006 from views 0 and 6) that cost more than it gained elsewhere:
+		// refinement is a polish of the full-size field only.
 		coarse.photometricRefinement = 0;
 		coarse.edglets.minEdglets = std::max(1, options.edglets.minEdglets / 2);
 		coarse.edglets.targetEdglets =
