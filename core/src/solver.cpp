@@ -96,11 +96,12 @@ Validation SolverOptions::validate()
 	}
 	if (fusionRadius < 0 || fusionRadius > 32 || !std::isfinite(fusionMargin) ||
 	    !(fusionConsistencyWeight >= 0.0f) || !(fusionConsistencyCap > 0.0f) ||
+	    fusionBorder < 0 || fusionBorder > 256 ||
 	    !(fusionMinConsistentFraction >= 0.0f && fusionMinConsistentFraction <= 1.0f)) {
 		own.validity = Validity::Invalid;
 		own.message += "fusionRadius must be in [0, 32], fusionMargin finite, "
 		               "fusionConsistencyWeight >= 0, fusionConsistencyCap > 0, "
-		               "fusionMinConsistentFraction in [0, 1]; ";
+		               "fusionBorder in [0, 256], fusionMinConsistentFraction in [0, 1]; ";
 	}
 	if (!(consistencyTolerance > 0.0f)) {
 		own.validity = Validity::Invalid;
@@ -618,8 +619,9 @@ cv::Mat warpCost(const cv::Mat &a, const cv::Mat &b, const cv::Mat &flow, int ra
 
 /// Hybrid fusion: per pixel, the perceptual field where it explains the
 /// images at least as well as the dense flow (within \p margin), the dense
-/// flow elsewhere. Perceptual motion wins large displacements and wide
-/// baselines, where dense flow breaks; dense flow wins fine non-rigid detail.
+/// flow elsewhere and within fusionBorder pixels of the image border.
+/// Perceptual motion wins large displacements and wide baselines, where
+/// dense flow breaks; dense flow wins fine non-rigid detail.
 /// \p perceptualError and \p denseError are the fields' consistencyError().
 cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptualAB,
              const cv::Mat &perceptualError, const cv::Mat &denseAB, const cv::Mat &denseError,
@@ -637,13 +639,16 @@ cv::Mat fuse(const cv::Mat &a, const cv::Mat &b, const cv::Mat &perceptualAB,
 	const cv::Mat costP = cost(perceptualAB, perceptualError);
 	const cv::Mat costD = cost(denseAB, denseError);
 	cv::Mat out = perceptualAB.clone();
+	const int border = options.fusionBorder;
 	for (int y = 0; y < out.rows; ++y) {
 		const float *cp = costP.ptr<float>(y);
 		const float *cd = costD.ptr<float>(y);
 		const cv::Vec2f *d = denseAB.ptr<cv::Vec2f>(y);
 		cv::Vec2f *o = out.ptr<cv::Vec2f>(y);
+		const bool edgeRow = y < border || y >= out.rows - border;
 		for (int x = 0; x < out.cols; ++x)
-			if (cd[x] + options.fusionMargin < cp[x])
+			if (edgeRow || x < border || x >= out.cols - border ||
+			    cd[x] + options.fusionMargin < cp[x])
 				o[x] = d[x];
 	}
 	return out;

@@ -42,6 +42,7 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 		{ "fusionMargin", &o.fusionMargin },
 		{ "fusionConsistencyWeight", &o.fusionConsistencyWeight },
 		{ "fusionConsistencyCap", &o.fusionConsistencyCap },
+		{ "fusionBorder", &o.fusionBorder },
 		{ "fusionMinConsistentFraction", &o.fusionMinConsistentFraction },
 		{ "refinementIterations", &o.refinementIterations },
 		{ "refinementAlpha", &o.refinementAlpha },

@@ -82,6 +82,59 @@ TEST(Solver, NamedOptionsCanBeSetAndListed)
 	EXPECT_NE(listing.find("translets.model = perspective"), std::string::npos);
 }
 
+/// Pixels within \p border of the edge where \p a and \p b differ by more
+/// than 1e-6 in either component, and the same count for the rest.
+std::pair<int, int> differingPixels(const cv::Mat &a, const cv::Mat &b, int border)
+{
+	std::pair<int, int> count(0, 0);
+	for (int y = 0; y < a.rows; ++y)
+		for (int x = 0; x < a.cols; ++x) {
+			const cv::Vec2f d = a.at<cv::Vec2f>(y, x) - b.at<cv::Vec2f>(y, x);
+			if (std::max(std::abs(d[0]), std::abs(d[1])) <= 1e-6f)
+				continue;
+			const bool edge = x < border || y < border || x >= a.cols - border ||
+			                  y >= a.rows - border;
+			++(edge ? count.first : count.second);
+		}
+	return count;
+}
+
+TEST(Solver, HybridKeepsDenseFlowAlongTheImageBorder)
+{
+	// A smooth field with moving rectangles: the perceptual field and DIS
+	// differ, and the fusion takes each in places.
+	const cv::Mat a = test::texturedImage(cv::Size(240, 180), 21, 16);
+	const cv::Mat b = test::sampleAlong(a, test::realisticField(a.size(), 4, 2.0f));
+	auto dense = solverFor(core::Preset::Flow)->solve(a, b);
+	ASSERT_TRUE(dense.has_value()) << dense.error().message;
+
+	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Hybrid);
+	options.refinementIterations = 0; // the fused field itself
+	const int border = options.fusionBorder;
+	ASSERT_GT(border, 0);
+	auto fusedWith = [&](int fusionBorder) {
+		options.fusionBorder = fusionBorder;
+		auto solver = core::CorrespondenceSolver::create(options);
+		EXPECT_TRUE(solver.has_value());
+		auto fields = (*solver)->solve(a, b);
+		EXPECT_TRUE(fields.has_value());
+		return fields ? fields->flowAToB : cv::Mat();
+	};
+	const cv::Mat withBorder = fusedWith(border);
+	const cv::Mat without = fusedWith(0);
+	ASSERT_FALSE(withBorder.empty() || without.empty());
+
+	// Without the rule the costs pick the perceptual field at some border
+	// pixels; with it every border pixel is DIS's, and the interior is
+	// still fused (not DIS everywhere).
+	const auto [edgeWithout, innerWithout] = differingPixels(without, dense->flowAToB, border);
+	EXPECT_GT(edgeWithout, 0);
+	const auto [edge, inner] = differingPixels(withBorder, dense->flowAToB, border);
+	EXPECT_EQ(edge, 0);
+	EXPECT_GT(inner, 0);
+	EXPECT_EQ(inner, innerWithout);
+}
+
 class SolverPresets : public ::testing::TestWithParam<core::Preset>
 {
 };

@@ -84,6 +84,17 @@ struct SolverOptions {
 	float fusionMargin = 0.0f;
 	float fusionConsistencyWeight = 4.0f;
 	float fusionConsistencyCap = 10.0f;
+	/// Within this many pixels of the image border the fused field is the
+	/// dense flow's, whatever the costs say. There both costs are cut by
+	/// the border: the way back of motion toward it leaves the image (the
+	/// consistency term is capped for both fields) and the photometric
+	/// window sees replicated border pixels. On the three Vimeo-90K views
+	/// where hybrid lost most against DIS through the same renderer
+	/// (camera motion of 15-20 pixels, 44-56 dB), all of the loss lay
+	/// within 8 pixels of the border; on one of them the costs chose the
+	/// perceptual field at 61% of the pixels within 16 of the border
+	/// against 21% inside. 12 scored best of 8, 12, 16, 24 and 32.
+	int fusionBorder = 12;
 	/// Dense flow takes part only if at least this fraction of its pixels
 	/// is consistent both ways (0 = always). Off by default: the per-pixel
 	/// cost already charges inconsistent dense flow. The gate at 0.1 left
