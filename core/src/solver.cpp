@@ -221,20 +221,26 @@ bool footprint(cv::Size size, cv::Point2f q, Bilinear &b)
 	return true;
 }
 
-/// Mean truncated grey difference |A(p) - B(H p)| over \p samples.
+/// Mean truncated grey difference |A(p) - B(H p)| over those of \p samples
+/// that H maps inside B; the truncation where it maps none inside. A sample
+/// that leaves B's frame is no evidence against H: charged as a misfit, it
+/// made the true motion of a segment at the border, where content leaves
+/// the view, cost more than any wrong motion that stays in the frame.
 float photometricCost(const cv::Mat &greyA, const cv::Mat &greyB,
                       const std::vector<cv::Point> &samples, const cv::Matx33d &h, float truncation)
 {
 	double sum = 0.0;
+	size_t inside = 0;
 	Bilinear b;
 	for (const cv::Point &p : samples) {
 		const cv::Point2f q =
 		        apply(h, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)));
-		sum += footprint(greyB.size(), q, b)
-		               ? std::min(truncation, std::abs(greyA.at<float>(p) - b.at(greyB)))
-		               : truncation;
+		if (!footprint(greyB.size(), q, b))
+			continue;
+		sum += std::min(truncation, std::abs(greyA.at<float>(p) - b.at(greyB)));
+		++inside;
 	}
-	return samples.empty() ? truncation : static_cast<float>(sum / samples.size());
+	return inside == 0 ? truncation : static_cast<float>(sum / inside);
 }
 
 /// Photometric verification of the translets, segment by segment: each
@@ -448,6 +454,21 @@ std::vector<cv::Point2f> initialPredictions(const std::vector<cv::Point2f> &poin
 	return predicted;
 }
 
+/// An edglet predicted outside B's frame has left the view: it has no
+/// partner to find, and the nearest edglets inside are wrong ones. A
+/// non-finite prediction gives it no candidates, so it takes its occlusion
+/// partner.
+void dropPredictionsOutside(std::vector<cv::Point2f> &predicted, cv::Size sizeB)
+{
+	const cv::Rect2f frame(0.0f, 0.0f, static_cast<float>(sizeB.width - 1),
+	                       static_cast<float>(sizeB.height - 1));
+	for (cv::Point2f &q : predicted)
+		if (!(q.x >= frame.x && q.y >= frame.y && q.x <= frame.br().x &&
+		      q.y <= frame.br().y))
+			q = cv::Point2f(std::numeric_limits<float>::quiet_NaN(),
+			                std::numeric_limits<float>::quiet_NaN());
+}
+
 /// Field from \p from to \p to: the iterated match -> translets -> merge loop
 /// (ch. 4.5-4.7), then the dense field and its diffusion (ch. 4.8).
 ///
@@ -467,6 +488,7 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	input.descriptorsB = &to.descriptors;
 	input.constraints = constraints.empty() ? nullptr : &constraints;
 	input.predictedInB = initialPredictions(from.points, initial, constraints);
+	dropPredictionsOutside(input.predictedInB, to.image.size());
 
 	std::vector<cv::Point2f> pointsB(n);
 	std::vector<bool> matched(n, false);
@@ -508,6 +530,7 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 			const Translet &t = translets.translets[translets.transletOfSegment[seg]];
 			input.predictedInB[i] = t.valid ? apply(t.bFromA, p) : p;
 		}
+		dropPredictionsOutside(input.predictedInB, to.image.size());
 	}
 	*transletsOut = static_cast<int>(translets.translets.size());
 	if (options.photometricCheck)

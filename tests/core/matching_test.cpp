@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <vector>
 
@@ -268,6 +269,22 @@ TEST(Matching, PredictionShiftsTheSearchWindow)
 	auto with = matchEdglets(in, o);
 	ASSERT_TRUE(with.has_value()) << with.error().message;
 	EXPECT_EQ(with->targetOfSource, s.twinOf);
+}
+
+TEST(Matching, NonFinitePredictionLeavesTheEdgletOccluded)
+{
+	const ShiftedPair s = shiftedPair(100, { 6.f, 2.f }, 9);
+	MatchingInput in = inputOf(s);
+	for (const Edglet &e : s.a)
+		in.predictedInB.push_back(e.position + cv::Point2f(6.f, 2.f));
+	for (int i : { 3, 40, 77 })
+		in.predictedInB[i] = { std::numeric_limits<float>::quiet_NaN(), 0.f };
+	auto m = matchEdglets(in, MatchingOptions {});
+	ASSERT_TRUE(m.has_value()) << m.error().message;
+	for (int i = 0; i < 100; ++i)
+		EXPECT_EQ(m->targetOfSource[i], (i == 3 || i == 40 || i == 77) ? -1 : s.twinOf[i])
+		        << i;
+	EXPECT_EQ(m->matched, 97);
 }
 
 TEST(Matching, OcclusionCostDecaysWithIteration)

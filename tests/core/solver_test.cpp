@@ -135,6 +135,32 @@ TEST(Solver, HybridKeepsDenseFlowAlongTheImageBorder)
 	EXPECT_EQ(inner, innerWithout);
 }
 
+TEST(Solver, PerceptualMotionHoldsUpToTheBorderItLeaves)
+{
+	// A pan: B(p) = A(p - s), s = (12, -3). The right columns of A leave B's
+	// frame; their motion has no evidence in B and must carry on from inside.
+	const cv::Mat a = test::texturedImage(cv::Size(320, 240), 5, 16);
+	const cv::Mat b = test::sampleAlong(a, test::constantField(a.size(), -12.0f, 3.0f));
+	auto fields = solverFor(core::Preset::Perceptual)->solve(a, b);
+	ASSERT_TRUE(fields.has_value()) << fields.error().message;
+	double sum = 0.0, worst = 0.0;
+	int n = 0;
+	for (int y = 16; y < a.rows - 16; ++y)
+		for (int x = a.cols - 16; x < a.cols; ++x) {
+			const cv::Vec2f d = fields->flowAToB.at<cv::Vec2f>(y, x);
+			const double e = std::hypot(d[0] - 12.0f, d[1] + 3.0f);
+			sum += e;
+			worst = std::max(worst, e);
+			++n;
+		}
+	// Charging samples that leave B as misfits, and matching edglets
+	// predicted outside B to the nearest ones inside, gave a mean of 0.11
+	// and 2.0 px at worst here.
+	EXPECT_LT(sum / n, 0.07);
+	EXPECT_LT(worst, 0.5);
+	EXPECT_LT(meanEpe(fields->flowAToB, 12.0f, -3.0f, 24), 0.05);
+}
+
 class SolverPresets : public ::testing::TestWithParam<core::Preset>
 {
 };

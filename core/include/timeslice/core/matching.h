@@ -45,7 +45,9 @@ struct MatchingInput {
 	const cv::Mat *descriptorsA = nullptr; ///< Rows = edgletsA, CV_32F.
 	const std::vector<Edglet> *edgletsB = nullptr;
 	const cv::Mat *descriptorsB = nullptr;
-	/// Predicted position of each A edglet in B (H_{k-1} e_i); empty means identity.
+	/// Predicted position of each A edglet in B (H_{k-1} e_i); empty means
+	/// identity. A non-finite entry gives that edglet no candidates: it takes
+	/// its occlusion partner.
 	std::vector<cv::Point2f> predictedInB;
 	int iteration = 0; ///< k, 0-based.
 	const Constraints *constraints = nullptr; ///< May be null.

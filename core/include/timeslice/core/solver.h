@@ -57,7 +57,8 @@ struct SolverOptions {
 	/// Photometric verification: each segment takes whichever of its own,
 	/// its neighbours' and the identity transform best explains its pixels
 	/// (mean grey difference, truncated at photometricTruncation grey levels,
-	/// sampled every photometricStride pixels); another transform must be
+	/// sampled every photometricStride pixels, over the samples the
+	/// transform keeps inside the other image); another transform must be
 	/// better by photometricMargin to replace the segment's own.
 	bool photometricCheck = true;
 	int photometricStride = 2;
