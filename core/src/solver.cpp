@@ -207,12 +207,19 @@ struct Bilinear {
 	}
 };
 
+/// Whether \p q lies in [0, cols - 1] x [0, rows - 1] of an image of \p size
+/// (false for a non-finite q).
+bool insideFrame(cv::Size size, cv::Point2f q)
+{
+	return q.x >= 0.0f && q.y >= 0.0f && q.x <= static_cast<float>(size.width - 1) &&
+	       q.y <= static_cast<float>(size.height - 1);
+}
+
 /// The bilinear footprint of \p q in an image of \p size (at least 2x2);
-/// false where q lies outside [0, cols - 1] x [0, rows - 1].
+/// false where q lies outside the frame (insideFrame()).
 bool footprint(cv::Size size, cv::Point2f q, Bilinear &b)
 {
-	if (!(q.x >= 0.0f && q.y >= 0.0f && q.x <= static_cast<float>(size.width - 1) &&
-	      q.y <= static_cast<float>(size.height - 1)))
+	if (!insideFrame(size, q))
 		return false;
 	b.x0 = std::min(static_cast<int>(q.x), size.width - 2);
 	b.y0 = std::min(static_cast<int>(q.y), size.height - 2);
@@ -460,13 +467,10 @@ std::vector<cv::Point2f> initialPredictions(const std::vector<cv::Point2f> &poin
 /// partner.
 void dropPredictionsOutside(std::vector<cv::Point2f> &predicted, cv::Size sizeB)
 {
-	const cv::Rect2f frame(0.0f, 0.0f, static_cast<float>(sizeB.width - 1),
-	                       static_cast<float>(sizeB.height - 1));
+	constexpr float nan = std::numeric_limits<float>::quiet_NaN();
 	for (cv::Point2f &q : predicted)
-		if (!(q.x >= frame.x && q.y >= frame.y && q.x <= frame.br().x &&
-		      q.y <= frame.br().y))
-			q = cv::Point2f(std::numeric_limits<float>::quiet_NaN(),
-			                std::numeric_limits<float>::quiet_NaN());
+		if (!insideFrame(sizeB, q))
+			q = cv::Point2f(nan, nan);
 }
 
 /// Field from \p from to \p to: the iterated match -> translets -> merge loop
