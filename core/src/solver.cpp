@@ -492,7 +492,6 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	input.descriptorsB = &to.descriptors;
 	input.constraints = constraints.empty() ? nullptr : &constraints;
 	input.predictedInB = initialPredictions(from.points, initial, constraints);
-	dropPredictionsOutside(input.predictedInB, to.image.size());
 
 	std::vector<cv::Point2f> pointsB(n);
 	std::vector<bool> matched(n, false);
@@ -501,6 +500,7 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 
 	for (int k = 0; k < options.outerIterations; ++k) {
 		input.iteration = k;
+		dropPredictionsOutside(input.predictedInB, to.image.size());
 		auto matches = matchEdglets(input, options.matching);
 		if (!matches)
 			return std::unexpected(matches.error());
@@ -534,7 +534,6 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 			const Translet &t = translets.translets[translets.transletOfSegment[seg]];
 			input.predictedInB[i] = t.valid ? apply(t.bFromA, p) : p;
 		}
-		dropPredictionsOutside(input.predictedInB, to.image.size());
 	}
 	*transletsOut = static_cast<int>(translets.translets.size());
 	if (options.photometricCheck)
@@ -595,9 +594,8 @@ cv::Mat consistencyError(const cv::Mat &flowAB, const cv::Mat &flowBA)
 		const cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
 		float *e = error.ptr<float>(y);
 		for (int x = 0; x < flowAB.cols; ++x) {
-			const bool inside = m[x][0] >= 0 && m[x][1] >= 0 &&
-			                    m[x][0] <= flowAB.cols - 1 &&
-			                    m[x][1] <= flowAB.rows - 1;
+			const bool inside =
+			        insideFrame(flowAB.size(), cv::Point2f(m[x][0], m[x][1]));
 			e[x] = inside ? std::hypot(d[x][0] + b[x][0], d[x][1] + b[x][1])
 			              : std::numeric_limits<float>::infinity();
 		}
