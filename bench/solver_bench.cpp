@@ -169,6 +169,14 @@ void BM_PairPerceptualUnrefined(benchmark::State &state)
 	options.photometricRefinement = 0;
 	solve(state, options);
 }
+/// The perceptual preset without the flank colours in its matching: what
+/// the colour term costs.
+void BM_PairPerceptualNoColour(benchmark::State &state)
+{
+	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Perceptual);
+	options.matching.colourWeight = 0.0;
+	solve(state, options);
+}
 void BM_PairHybrid(benchmark::State &state)
 {
 	solvePreset(state, core::Preset::Hybrid);
@@ -210,6 +218,7 @@ BENCHMARK(BM_TransletsAndMerge)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Diffusion)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PairPerceptual)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PairPerceptualUnrefined)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PairPerceptualNoColour)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PairHybrid)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PairDis)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderPair)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -234,7 +243,7 @@ public:
 		            dis->second);
 		for (const char *name :
 		     { "BM_PairPerceptual/real_time", "BM_PairPerceptualUnrefined/real_time",
-		       "BM_PairHybrid/real_time" }) {
+		       "BM_PairPerceptualNoColour/real_time", "BM_PairHybrid/real_time" }) {
 			const auto it = realMs_.find(name);
 			if (it != realMs_.end())
 				std::printf("  %-38s %8.1f ms  %6.2fx DIS\n", name, it->second,

@@ -6,11 +6,14 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include <opencv2/core/hal/hal.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "timeslice/core/flanks.h"
 
 namespace timeslice::core {
 
@@ -40,6 +43,8 @@ Validation MatchingOptions::validate()
 		bad("occlusionDecay must be in (0, 1]");
 	if (!(std::isfinite(orientationWeight) && orientationWeight >= 0.0))
 		bad("orientationWeight must be finite and >= 0");
+	if (!(std::isfinite(colourWeight) && colourWeight >= 0.0))
+		bad("colourWeight must be finite and >= 0");
 	const Validation av = auction.validate();
 	if (!av.ok()) {
 		v.validity = Validity::Invalid;
@@ -74,6 +79,16 @@ Result<void> checkInput(const MatchingInput &in)
 	if (na > 0 && nb > 0 && da.cols != db.cols)
 		return invalidArgument("descriptor widths differ (" + std::to_string(da.cols) +
 		                       " vs " + std::to_string(db.cols) + ")");
+	if (!in.flanksA != !in.flanksB)
+		return invalidArgument("flank colours must be given for both images or neither");
+	if (in.flanksA)
+		for (const auto &[f, n, name] : { std::tuple { in.flanksA, na, "flanksA" },
+		                                  std::tuple { in.flanksB, nb, "flanksB" } })
+			if (static_cast<std::size_t>(f->rows) != n ||
+			    (n > 0 && (f->type() != CV_32FC1 || f->cols != kFlankColumns)))
+				return invalidArgument(std::string(name) + " must be CV_32F with " +
+				                       std::to_string(kFlankColumns) +
+				                       " columns and one row per edglet");
 	if (!in.predictedInB.empty() && in.predictedInB.size() != na)
 		return invalidArgument("predictedInB must be empty or have one entry per A edglet");
 	if (in.iteration < 0)
@@ -269,6 +284,7 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 	const cv::Mat &db = *input.descriptorsB;
 	const int width = da.cols;
 	const int maxC = opts.maxCandidates;
+	const bool colour = input.flanksA && opts.colourWeight > 0.0;
 	// |cos(theta - theta')| = |cos theta cos theta' + sin theta sin theta'|.
 	std::vector<cv::Point2d> dirB(static_cast<std::size_t>(nb));
 	for (int j = 0; j < nb; ++j)
@@ -309,11 +325,15 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 					        opts.a / (1.0 + std::exp(-opts.b * dist));
 					double shape =
 					        descriptorDistance(si, db.ptr<float>(j), width);
+					const double cosine = dirA.dot(dirB[j]);
 					if (opts.orientationWeight > 0.0)
-						shape +=
-						        opts.orientationWeight *
-						        std::max(0.0,
-						                 1.0 - std::abs(dirA.dot(dirB[j])));
+						shape += opts.orientationWeight *
+						         std::max(0.0, 1.0 - std::abs(cosine));
+					if (colour)
+						shape += opts.colourWeight *
+						         flankDistance(input.flanksA->ptr<float>(i),
+						                       input.flanksB->ptr<float>(j),
+						                       cosine < 0.0);
 					// A non-finite descriptor makes no candidate (and would
 					// break the ordering below).
 					const double cost = dterm * shape;

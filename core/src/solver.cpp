@@ -65,6 +65,7 @@ Validation SolverOptions::validate()
 	merge(v, edglets.validate(), "edglets");
 	merge(v, segmentation.validate(), "segmentation");
 	merge(v, shapeContext.validate(), "shapeContext");
+	merge(v, flanks.validate(), "flanks");
 	merge(v, matching.validate(), "matching");
 	merge(v, translets.validate(), "translets");
 	merge(v, diffusion.validate(), "diffusion");
@@ -137,6 +138,7 @@ struct Prepared {
 	EdgletSet edglets;
 	Segmentation segmentation;
 	cv::Mat descriptors;
+	cv::Mat flanks; ///< Flank colours; empty when the matching has no colour term.
 	std::vector<cv::Point2f> points;
 	/// Sample pixels of each segment (a regular sub-grid) for the photometric check.
 	std::vector<std::vector<cv::Point>> samples;
@@ -170,6 +172,12 @@ Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
 	if (!descriptors)
 		return std::unexpected(descriptors.error());
 	p.descriptors = std::move(*descriptors);
+	if (options.matching.colourWeight > 0.0) {
+		auto flanks = computeFlankColours(image, p.edglets.edglets, options.flanks);
+		if (!flanks)
+			return std::unexpected(flanks.error());
+		p.flanks = std::move(*flanks);
+	}
 	p.samples = segmentSamples(p.segmentation, options.photometricStride);
 	cv::Mat grey;
 	cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
@@ -490,6 +498,10 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	input.descriptorsA = &from.descriptors;
 	input.edgletsB = &to.edglets.edglets;
 	input.descriptorsB = &to.descriptors;
+	if (!from.flanks.empty() && !to.flanks.empty()) {
+		input.flanksA = &from.flanks;
+		input.flanksB = &to.flanks;
+	}
 	input.constraints = constraints.empty() ? nullptr : &constraints;
 	input.predictedInB = initialPredictions(from.points, initial, constraints);
 

@@ -287,6 +287,63 @@ TEST(Matching, NonFinitePredictionLeavesTheEdgletOccluded)
 	EXPECT_EQ(m->matched, 97);
 }
 
+TEST(Matching, FlankColoursTellTheTwoEdgesOfABarApart)
+{
+	// One A edglet, dark on its left and bright on its right (normal +x),
+	// and three B candidates 3 px away with the same shape context: the
+	// mirror edge of a bar (bright on its left), the same edge, and the same
+	// edge again with its normal stored the other way round (theta ~ pi),
+	// whose flanks are therefore read the other way round too.
+	const float pi = static_cast<float>(CV_PI);
+	std::vector<Edglet> a(1), b(3);
+	a[0].position = { 50.f, 50.f };
+	b[0].position = { 47.f, 50.f };
+	b[1].position = { 53.f, 50.f };
+	b[2].position = { 50.f, 53.f };
+	b[2].orientation = pi - 1e-6f;
+	const cv::Mat da = cv::Mat::ones(1, 4, CV_32F), db = cv::Mat::ones(3, 4, CV_32F);
+	// Lab rows: ahead of the normal, then behind it.
+	const cv::Mat fa = (cv::Mat_<float>(1, 6) << 90.f, 0.f, 0.f, 20.f, 0.f, 0.f);
+	const cv::Mat fb = (cv::Mat_<float>(3, 6) << 20.f, 0.f, 0.f, 90.f, 0.f, 0.f, //
+	                    90.f, 0.f, 0.f, 20.f, 0.f, 0.f, //
+	                    20.f, 0.f, 0.f, 90.f, 0.f, 0.f);
+	MatchingInput in;
+	in.edgletsA = &a;
+	in.descriptorsA = &da;
+	in.edgletsB = &b;
+	in.descriptorsB = &db;
+	in.flanksA = &fa;
+	in.flanksB = &fb;
+	MatchingOptions o;
+	o.orientationWeight = 0.0;
+	o.colourWeight = 2.0;
+	auto p = buildMatchingProblem(in, o);
+	ASSERT_TRUE(p.has_value()) << p.error().message;
+	ASSERT_EQ(p->columns, (std::vector<int> { 0, 1, 2 }));
+	const double d3 = 1.0 / (1.0 + std::exp(-0.15 * 3.0));
+	EXPECT_NEAR(p->costs[0], d3 * 2.0 * 0.7, 1e-6); // both flanks 70 L apart
+	EXPECT_NEAR(p->costs[1], 0.0, 1e-9);
+	EXPECT_NEAR(p->costs[2], 0.0, 1e-9);
+	auto m = matchEdglets(in, o);
+	ASSERT_TRUE(m.has_value());
+	EXPECT_NE(m->targetOfSource[0], 0);
+
+	// Without flank colours, or with their weight at 0, the three cost the
+	// same and the first wins the tie.
+	for (bool colours : { false, true }) {
+		MatchingInput plain = in;
+		MatchingOptions off = o;
+		if (colours)
+			off.colourWeight = 0.0;
+		else
+			plain.flanksA = plain.flanksB = nullptr;
+		auto q = buildMatchingProblem(plain, off);
+		ASSERT_TRUE(q.has_value());
+		EXPECT_DOUBLE_EQ(q->costs[0], 0.0);
+		EXPECT_DOUBLE_EQ(q->costs[1], 0.0);
+	}
+}
+
 TEST(Matching, OcclusionCostDecaysWithIteration)
 {
 	// Edglet i has one candidate (same place, 100 px from the others) with
@@ -362,6 +419,18 @@ TEST(Matching, InvalidInputsAreRejected)
 		in = inputOf(s);
 		in.iteration = -1;
 		expectInvalid(in, o, "iteration");
+		const cv::Mat flanksA = cv::Mat::zeros(10, 6, CV_32F);
+		const cv::Mat flanksShort = cv::Mat::zeros(9, 6, CV_32F);
+		const cv::Mat flanksNarrow = cv::Mat::zeros(10, 3, CV_32F);
+		in = inputOf(s);
+		in.flanksA = &flanksA;
+		expectInvalid(in, o, "flanks of A only");
+		in.flanksB = &flanksShort;
+		expectInvalid(in, o, "flank rows");
+		in.flanksB = &flanksNarrow;
+		expectInvalid(in, o, "flank columns");
+		in.flanksB = &flanksA;
+		EXPECT_TRUE(buildMatchingProblem(in, o).has_value());
 		Constraints c;
 		c.regions.push_back({ { { 0.f, 0.f }, { 1.f, 0.f } },
 		                      { { 0.f, 0.f }, { 1.f, 0.f }, { 1.f, 1.f } } });
@@ -381,6 +450,7 @@ TEST(Matching, InvalidInputsAreRejected)
 		[](MatchingOptions &m) { m.occlusionDecay = 0.0; },
 		[](MatchingOptions &m) { m.occlusionDecay = 1.01; },
 		[](MatchingOptions &m) { m.orientationWeight = -1.0; },
+		[](MatchingOptions &m) { m.colourWeight = -0.5; },
 		[](MatchingOptions &m) { m.auction.epsilonFactor = 0.5; },
 	};
 	for (std::size_t k = 0; k < edits.size(); ++k) {

@@ -16,7 +16,8 @@ namespace timeslice::core {
 /// \brief Options of edglet matching (seed paper eq. 4.1-4.2).
 ///
 /// Cost of matching e_i to e'_j in outer iteration k:
-///   C = D(|H_{k-1} e_i - e'_j|) * |S_i - S'_j|,  D(x) = a / (1 + exp(-b x)).
+///   C = D(|H_{k-1} e_i - e'_j|) * |S_i - S'_j|,  D(x) = a / (1 + exp(-b x)),
+/// where |S - S'| may add an orientation and a flank-colour term (below).
 /// Each e_i also has a virtual occluded partner of cost
 ///   occlusionCost * occlusionDecay^k.
 struct MatchingOptions {
@@ -34,6 +35,12 @@ struct MatchingOptions {
 	/// Weight of the orientation difference added to the descriptor distance
 	/// (0 disables): |S - S'| + w * (1 - |cos(theta - theta')|).
 	double orientationWeight = 0.3;
+	/// Weight of the flank colours' difference (flankDistance(), the mean
+	/// Lab distance of the facing flanks / 100) added to the descriptor
+	/// distance, where the input has flank colours; 0 disables. A departure
+	/// from eq. 4.1: the shape context cannot tell the two edges of a column
+	/// apart, the side that is bright can.
+	double colourWeight = 4.0;
 	AuctionOptions auction;
 
 	Validation validate();
@@ -45,6 +52,10 @@ struct MatchingInput {
 	const cv::Mat *descriptorsA = nullptr; ///< Rows = edgletsA, CV_32F.
 	const std::vector<Edglet> *edgletsB = nullptr;
 	const cv::Mat *descriptorsB = nullptr;
+	/// Flank colours (computeFlankColours()) of A's and B's edglets, both or
+	/// neither; null leaves the colour term out.
+	const cv::Mat *flanksA = nullptr;
+	const cv::Mat *flanksB = nullptr;
 	/// Predicted position of each A edglet in B (H_{k-1} e_i); empty means
 	/// identity. A non-finite entry gives that edglet no candidates: it takes
 	/// its occlusion partner.

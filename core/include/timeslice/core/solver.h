@@ -12,6 +12,7 @@
 #include "timeslice/core/constraints.h"
 #include "timeslice/core/diffusion.h"
 #include "timeslice/core/edglets.h"
+#include "timeslice/core/flanks.h"
 #include "timeslice/core/matching.h"
 #include "timeslice/core/result.h"
 #include "timeslice/core/shape_context.h"
@@ -39,6 +40,7 @@ struct SolverOptions {
 	EdgletOptions edglets;
 	SegmentationOptions segmentation;
 	ShapeContextOptions shapeContext;
+	FlankOptions flanks; ///< Read only where matching.colourWeight > 0.
 	MatchingOptions matching;
 	TransletOptions translets;
 	DiffusionOptions diffusion;

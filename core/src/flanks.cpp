@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#include "timeslice/core/flanks.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+namespace timeslice::core {
+
+Validation FlankOptions::validate()
+{
+	std::string message;
+	if (!(std::isfinite(offset) && offset > 0.0f && offset <= 16.0f))
+		message += "offset must be in (0, 16] pixels; ";
+	if (!(std::isfinite(sigma) && sigma >= 0.0 && sigma <= 8.0))
+		message += "sigma must be in [0, 8] pixels; ";
+	if (message.empty())
+		return {};
+	return { Validity::Invalid, "FlankOptions: " + message };
+}
+
+namespace {
+
+/// Bilinear read of a CV_32FC3 image, the border replicated.
+cv::Vec3f sample(const cv::Mat &lab, cv::Point2f q)
+{
+	const float x = std::clamp(q.x, 0.0f, static_cast<float>(lab.cols - 1));
+	const float y = std::clamp(q.y, 0.0f, static_cast<float>(lab.rows - 1));
+	const int x0 = std::min(static_cast<int>(x), lab.cols - 1);
+	const int y0 = std::min(static_cast<int>(y), lab.rows - 1);
+	const int x1 = std::min(x0 + 1, lab.cols - 1);
+	const int y1 = std::min(y0 + 1, lab.rows - 1);
+	const float fx = x - static_cast<float>(x0), fy = y - static_cast<float>(y0);
+	const cv::Vec3f *r0 = lab.ptr<cv::Vec3f>(y0);
+	const cv::Vec3f *r1 = lab.ptr<cv::Vec3f>(y1);
+	return (r0[x0] * (1.0f - fx) + r0[x1] * fx) * (1.0f - fy) +
+	       (r1[x0] * (1.0f - fx) + r1[x1] * fx) * fy;
+}
+
+float labDistance(const float *a, const float *b)
+{
+	const float dl = a[0] - b[0], da = a[1] - b[1], db = a[2] - b[2];
+	return std::sqrt(dl * dl + da * da + db * db);
+}
+
+} // namespace
+
+Result<cv::Mat> computeFlankColours(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
+                                    const FlankOptions &options)
+{
+	FlankOptions o = options;
+	if (const Validation v = o.validate(); !v.ok())
+		return makeError(ErrorCode::InvalidArgument, "computeFlankColours: " + v.message);
+	if (bgr.empty() || bgr.type() != CV_8UC3)
+		return makeError(ErrorCode::InvalidArgument,
+		                 "computeFlankColours: the image must be a non-empty CV_8UC3");
+	for (const Edglet &e : edglets)
+		if (!std::isfinite(e.position.x) || !std::isfinite(e.position.y) ||
+		    !std::isfinite(e.orientation))
+			return makeError(ErrorCode::InvalidArgument,
+			                 "computeFlankColours: an edglet has a non-finite position "
+			                 "or orientation");
+
+	cv::Mat lab(static_cast<int>(edglets.size()), kFlankColumns, CV_32F);
+	if (edglets.empty())
+		return lab;
+	cv::Mat image;
+	bgr.convertTo(image, CV_32F, 1.0 / 255.0);
+	cv::cvtColor(image, image, cv::COLOR_BGR2Lab);
+	if (o.sigma > 0.0)
+		cv::GaussianBlur(image, image, cv::Size(0, 0), o.sigma, o.sigma,
+		                 cv::BORDER_REPLICATE);
+	for (int i = 0; i < lab.rows; ++i) {
+		const Edglet &e = edglets[i];
+		const cv::Point2f n(std::cos(e.orientation) * o.offset,
+		                    std::sin(e.orientation) * o.offset);
+		const cv::Vec3f ahead = sample(image, e.position + n);
+		const cv::Vec3f behind = sample(image, e.position - n);
+		float *row = lab.ptr<float>(i);
+		for (int c = 0; c < 3; ++c) {
+			row[c] = ahead[c];
+			row[3 + c] = behind[c];
+		}
+	}
+	return lab;
+}
+
+float flankDistance(const float *a, const float *b, bool opposite)
+{
+	const float *b0 = opposite ? b + 3 : b;
+	const float *b1 = opposite ? b : b + 3;
+	return (labDistance(a, b0) + labDistance(a + 3, b1)) * (0.5f / 100.0f);
+}
+
+} // namespace timeslice::core
