@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <opencv2/core/hal/hal.hpp>
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "timeslice/core/flanks.h"
@@ -245,6 +246,38 @@ double descriptorDistance(const float *s, const float *t, int n)
 	return n > 0 ? std::sqrt(static_cast<double>(cv::hal::normL2Sqr_(s, t, n))) : 0.0;
 }
 
+/// Belongie's chi-square distance of two histograms,
+/// 1/2 sum (s_k - t_k)^2 / (s_k + t_k), bins empty in both adding nothing
+/// (|s_k| + |t_k| below, the same for histograms, so that any other vector
+/// still gets a finite distance >= 0).
+/// Four bins at a time in a fixed order, so the value does not depend on
+/// the thread count.
+double chiSquareDistance(const float *s, const float *t, int n)
+{
+	int k = 0;
+	float sum = 0.0f;
+#if CV_SIMD128
+	// Adding a tiny amount to s + t leaves every non-zero total as it is
+	// and turns 0 / 0 into 0 / tiny = 0.
+	const cv::v_float32x4 tiny = cv::v_setall_f32(1e-30f);
+	cv::v_float32x4 acc = cv::v_setzero_f32();
+	for (; k + 4 <= n; k += 4) {
+		const cv::v_float32x4 a = cv::v_load(s + k), b = cv::v_load(t + k);
+		const cv::v_float32x4 d = a - b;
+		acc += d * d / (cv::v_abs(a) + cv::v_abs(b) + tiny);
+	}
+	sum = cv::v_reduce_sum(acc);
+#endif
+	for (; k < n; ++k) {
+		const float total = std::abs(s[k]) + std::abs(t[k]);
+		if (total > 0.0f) {
+			const float d = s[k] - t[k];
+			sum += d * d / total;
+		}
+	}
+	return 0.5 * static_cast<double>(sum);
+}
+
 /// Rows handled per parallel task: a fixed split, so the work each task
 /// does (and the result) does not depend on the thread count.
 constexpr int kRowsPerStripe = 256;
@@ -324,7 +357,11 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 					const double dterm =
 					        opts.a / (1.0 + std::exp(-opts.b * dist));
 					double shape =
-					        descriptorDistance(si, db.ptr<float>(j), width);
+					        opts.chiSquare
+					                ? chiSquareDistance(si, db.ptr<float>(j),
+					                                    width)
+					                : descriptorDistance(si, db.ptr<float>(j),
+					                                     width);
 					const double cosine = dirA.dot(dirB[j]);
 					if (opts.orientationWeight > 0.0)
 						shape += opts.orientationWeight *

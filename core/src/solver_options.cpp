@@ -79,6 +79,7 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 		{ "matching.maxCandidates", &o.matching.maxCandidates },
 		{ "matching.occlusionCost", &o.matching.occlusionCost },
 		{ "matching.occlusionDecay", &o.matching.occlusionDecay },
+		{ "matching.chiSquare", &o.matching.chiSquare },
 		{ "matching.orientationWeight", &o.matching.orientationWeight },
 		{ "matching.colourWeight", &o.matching.colourWeight },
 		{ "translets.model", &o.translets.model },

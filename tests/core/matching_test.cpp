@@ -134,6 +134,7 @@ TEST(Matching, CostFollowsEquation41)
 	o.a = 2.0;
 	o.b = 0.3;
 	o.orientationWeight = 0.5;
+	o.chiSquare = false; // eq. 4.1's Euclidean |S - S'|; chi-square is tested below
 	auto p = buildMatchingProblem(in, o);
 	ASSERT_TRUE(p.has_value()) << p.error().message;
 	ASSERT_EQ(p->rowStart, (std::vector<int> { 0, 2 }));
@@ -287,6 +288,37 @@ TEST(Matching, NonFinitePredictionLeavesTheEdgletOccluded)
 	EXPECT_EQ(m->matched, 97);
 }
 
+TEST(Matching, ChiSquareComparesTheHistogramsBinByBin)
+{
+	// |S - S'|: Euclidean sqrt(0.25 + 0.25), chi-square
+	// 1/2 (0.25 / 0.5 + 0.25 / 0.5); bins empty in both add nothing.
+	std::vector<Edglet> a(1), b(2);
+	a[0].position = b[0].position = { 30.f, 30.f };
+	b[1].position = { 34.f, 33.f }; // 5 px away
+	const cv::Mat da = (cv::Mat_<float>(1, 4) << 0.5f, 0.5f, 0.f, 0.f);
+	const cv::Mat db = (cv::Mat_<float>(2, 4) << 0.5f, 0.f, 0.5f, 0.f, //
+	                    0.f, 0.f, 0.25f, 0.75f);
+	MatchingInput in;
+	in.edgletsA = &a;
+	in.descriptorsA = &da;
+	in.edgletsB = &b;
+	in.descriptorsB = &db;
+	MatchingOptions o;
+	o.orientationWeight = 0.0;
+	o.chiSquare = false;
+	const double d0 = 0.5, d5 = 1.0 / (1.0 + std::exp(-0.15 * 5.0));
+	auto l2 = buildMatchingProblem(in, o);
+	o.chiSquare = true;
+	auto chi = buildMatchingProblem(in, o);
+	ASSERT_TRUE(l2.has_value() && chi.has_value());
+	ASSERT_EQ(chi->columns, (std::vector<int> { 0, 1 }));
+	EXPECT_NEAR(l2->costs[0], d0 * std::sqrt(0.5), 1e-6);
+	EXPECT_NEAR(chi->costs[0], d0 * 0.5, 1e-6);
+	// No bin shared: chi-square reaches its maximum, 1.
+	EXPECT_NEAR(chi->costs[1], d5 * 1.0, 1e-6);
+	EXPECT_NEAR(l2->costs[1], d5 * std::sqrt(0.25 + 0.25 + 0.0625 + 0.5625), 1e-6);
+}
+
 TEST(Matching, FlankColoursTellTheTwoEdgesOfABarApart)
 {
 	// One A edglet, dark on its left and bright on its right (normal +x),
@@ -362,6 +394,7 @@ TEST(Matching, OcclusionCostDecaysWithIteration)
 	in.descriptorsB = &db;
 	MatchingOptions o;
 	o.orientationWeight = 0.0;
+	o.chiSquare = false; // the distance is then the one non-zero entry
 	int previous = n + 1;
 	for (int k = 0; k < 5; ++k) {
 		in.iteration = k;

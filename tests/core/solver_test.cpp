@@ -143,13 +143,15 @@ TEST(Solver, PerceptualMotionHoldsUpToTheBorderItLeaves)
 	// frame; their motion has no evidence in B and must carry on from inside.
 	const cv::Mat a = test::texturedImage(cv::Size(320, 240), 5, 16);
 	const cv::Mat b = test::sampleAlong(a, test::constantField(a.size(), -12.0f, 3.0f));
-	// Without the flank colours, which do not touch the border handling: on
-	// this pixel-exact pan the transforms they give are exact, so no
+	// With the paper's matching cost (Euclidean shape-context distance, no
+	// flank colours), which leaves the border handling alone. With the
+	// defaults the transforms on this pixel-exact pan are exact, so no
 	// segment is refined, and the few edglets matched to a neighbour one
 	// pixel off stay as boundary values (mean 0.10 px inside, 1.4 px at
-	// worst in the band) and would hide what is measured here.
+	// worst in the band): they would hide what is measured here.
 	core::SolverOptions options = core::SolverOptions::forPreset(core::Preset::Perceptual);
 	options.matching.colourWeight = 0.0;
+	options.matching.chiSquare = false;
 	auto solver = core::CorrespondenceSolver::create(options);
 	ASSERT_TRUE(solver.has_value()) << solver.error().message;
 	auto fields = (*solver)->solve(a, b);

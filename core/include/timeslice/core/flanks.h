@@ -23,7 +23,7 @@ struct FlankOptions {
 	/// which the colours are read.
 	float offset = 1.5f;
 	/// Gaussian sigma (pixels) of the smoothing applied before reading.
-	double sigma = 1.0;
+	double sigma = 0.5;
 
 	Validation validate();
 };

@@ -28,6 +28,12 @@ struct MatchingOptions {
 	float searchRadius = 40.0f;
 	float radiusDecay = 0.6f;
 	float minSearchRadius = 6.0f;
+	/// |S - S'| as the chi-square distance of the histograms (Belongie et
+	/// al.'s own), 1/2 sum (s - t)^2 / (s + t), instead of the Euclidean one:
+	/// a difference in a sparse bin counts for more than the same difference
+	/// in a full one. On the temple ring at k+-2 the true partner was the
+	/// best descriptor of 19% of the edglets against 14%.
+	bool chiSquare = true;
 	/// At most this many candidates per edglet (the cheapest ones).
 	int maxCandidates = 12;
 	double occlusionCost = 0.6;
