@@ -278,6 +278,87 @@ double chiSquareDistance(const float *s, const float *t, int n)
 	return 0.5 * static_cast<double>(sum);
 }
 
+/// The cheapest \p capacity (cost, column) pairs offered, ties broken by
+/// the lower column, whatever the order they come in: a max-heap.
+class Cheapest
+{
+public:
+	explicit Cheapest(std::size_t capacity) : capacity_(capacity) {}
+
+	void clear() { heap_.clear(); }
+	/// True when a candidate that costs at least \p cost would not be kept.
+	bool rejects(double cost, int column) const
+	{
+		return heap_.size() == capacity_ && std::pair(cost, column) > heap_.front();
+	}
+	void offer(double cost, int column)
+	{
+		if (rejects(cost, column))
+			return;
+		if (heap_.size() == capacity_)
+			std::pop_heap(heap_.begin(), heap_.end());
+		else
+			heap_.emplace_back();
+		heap_.back() = { cost, column };
+		std::push_heap(heap_.begin(), heap_.end());
+	}
+	/// The kept pairs, by column.
+	const std::vector<std::pair<double, int>> &byColumn()
+	{
+		std::sort(heap_.begin(), heap_.end(),
+		          [](const auto &l, const auto &r) { return l.second < r.second; });
+		return heap_;
+	}
+
+private:
+	std::size_t capacity_;
+	std::vector<std::pair<double, int>> heap_;
+};
+
+/// The terms of eq. 4.1's |S - S'| (descriptor distance, orientation and
+/// flank colours) one by one, so that the cheaper ones can bound the cost
+/// from below before the dearer ones are computed.
+struct PairCost {
+	const MatchingInput &input;
+	const MatchingOptions &options;
+	std::vector<cv::Point2d> directionsB; ///< (cos, sin) of each B edglet's orientation.
+	bool colour = false;
+
+	PairCost(const MatchingInput &in, const MatchingOptions &o) : input(in), options(o)
+	{
+		directionsB.reserve(in.edgletsB->size());
+		for (const Edglet &e : *in.edgletsB)
+			directionsB.emplace_back(std::cos(static_cast<double>(e.orientation)),
+			                         std::sin(static_cast<double>(e.orientation)));
+		colour = in.flanksA && o.colourWeight > 0.0;
+	}
+
+	double turn(cv::Point2d dirA, int j) const
+	{
+		if (!(options.orientationWeight > 0.0))
+			return 0.0;
+		return options.orientationWeight *
+		       std::max(0.0, 1.0 - std::abs(dirA.dot(directionsB[j])));
+	}
+
+	double flank(int i, cv::Point2d dirA, int j) const
+	{
+		if (!colour)
+			return 0.0;
+		return options.colourWeight * flankDistance(input.flanksA->ptr<float>(i),
+		                                            input.flanksB->ptr<float>(j),
+		                                            dirA.dot(directionsB[j]) < 0.0);
+	}
+
+	double descriptor(int i, int j) const
+	{
+		const float *s = input.descriptorsA->ptr<float>(i);
+		const float *t = input.descriptorsB->ptr<float>(j);
+		const int n = input.descriptorsA->cols;
+		return options.chiSquare ? chiSquareDistance(s, t, n) : descriptorDistance(s, t, n);
+	}
+};
+
 /// Rows handled per parallel task: a fixed split, so the work each task
 /// does (and the result) does not depend on the thread count.
 constexpr int kRowsPerStripe = 256;
@@ -313,16 +394,8 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 	const RegionSignatures sigA(ea, input.constraints, true);
 	const RegionSignatures sigB(eb, input.constraints, false);
 	const std::size_t words = sigA.words();
-	const cv::Mat &da = *input.descriptorsA;
-	const cv::Mat &db = *input.descriptorsB;
-	const int width = da.cols;
 	const int maxC = opts.maxCandidates;
-	const bool colour = input.flanksA && opts.colourWeight > 0.0;
-	// |cos(theta - theta')| = |cos theta cos theta' + sin theta sin theta'|.
-	std::vector<cv::Point2d> dirB(static_cast<std::size_t>(nb));
-	for (int j = 0; j < nb; ++j)
-		dirB[j] = { std::cos(static_cast<double>(eb[j].orientation)),
-			    std::sin(static_cast<double>(eb[j].orientation)) };
+	const PairCost pairCost(input, opts);
 
 	// Each row's candidates go to a fixed slot range; compacted afterwards.
 	std::vector<int> count(static_cast<std::size_t>(na), 0);
@@ -331,7 +404,7 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 
 	const int stripes = (na + kRowsPerStripe - 1) / kRowsPerStripe;
 	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
-		std::vector<std::pair<double, int>> found;
+		Cheapest kept(static_cast<std::size_t>(maxC));
 		for (int s = range.start; s < range.end; ++s) {
 			const int end = std::min(na, (s + 1) * kRowsPerStripe);
 			for (int i = s * kRowsPerStripe; i < end; ++i) {
@@ -340,12 +413,11 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 				                              : input.predictedInB[i];
 				if (!finite(p))
 					continue;
-				const float *si = da.ptr<float>(i);
 				const std::uint64_t *sig = sigA.of(i);
 				const cv::Point2d dirA(
 				        std::cos(static_cast<double>(ea[i].orientation)),
 				        std::sin(static_cast<double>(ea[i].orientation)));
-				found.clear();
+				kept.clear();
 				grid.visit(p, radius, [&](int j) {
 					const cv::Point2f d = eb[j].position - p;
 					const float dist2 = d.x * d.x + d.y * d.y;
@@ -356,37 +428,22 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 					const double dist = std::sqrt(static_cast<double>(dist2));
 					const double dterm =
 					        opts.a / (1.0 + std::exp(-opts.b * dist));
-					double shape =
-					        opts.chiSquare
-					                ? chiSquareDistance(si, db.ptr<float>(j),
-					                                    width)
-					                : descriptorDistance(si, db.ptr<float>(j),
-					                                     width);
-					const double cosine = dirA.dot(dirB[j]);
-					if (opts.orientationWeight > 0.0)
-						shape += opts.orientationWeight *
-						         std::max(0.0, 1.0 - std::abs(cosine));
-					if (colour)
-						shape += opts.colourWeight *
-						         flankDistance(input.flanksA->ptr<float>(i),
-						                       input.flanksB->ptr<float>(j),
-						                       cosine < 0.0);
+					// Every term is >= 0: a candidate that loses on the
+					// cheaper ones alone is dropped before the dearer ones.
+					double terms = pairCost.turn(dirA, j);
+					if (kept.rejects(dterm * terms, j))
+						return;
+					terms += pairCost.flank(i, dirA, j);
+					if (kept.rejects(dterm * terms, j))
+						return;
+					const double cost =
+					        dterm * (pairCost.descriptor(i, j) + terms);
 					// A non-finite descriptor makes no candidate (and would
-					// break the ordering below).
-					const double cost = dterm * shape;
+					// break the ordering).
 					if (std::isfinite(cost))
-						found.push_back({ cost, j });
+						kept.offer(cost, j);
 				});
-				// The cheapest maxCandidates, ties broken by the lower index.
-				if (found.size() > static_cast<std::size_t>(maxC)) {
-					std::nth_element(found.begin(), found.begin() + maxC,
-					                 found.end());
-					found.resize(maxC);
-				}
-				std::sort(found.begin(), found.end(),
-				          [](const auto &l, const auto &r) {
-					          return l.second < r.second;
-				          });
+				const auto &found = kept.byColumn();
 				const std::size_t base = static_cast<std::size_t>(i) * maxC;
 				for (std::size_t c = 0; c < found.size(); ++c) {
 					slotColumn[base + c] = found[c].second;
