@@ -302,7 +302,8 @@ public:
 		heap_.back() = { cost, column };
 		std::push_heap(heap_.begin(), heap_.end());
 	}
-	/// The kept pairs, by column.
+	/// The kept pairs, by column; this ends the heap, clear() before the
+	/// next offer.
 	const std::vector<std::pair<double, int>> &byColumn()
 	{
 		std::sort(heap_.begin(), heap_.end(),
