@@ -361,7 +361,7 @@ TEST(Matching, FlankColoursTellTheTwoEdgesOfABarApart)
 	EXPECT_NE(m->targetOfSource[0], 0);
 
 	// Without flank colours, or with their weight at 0, the three cost the
-	// same and the first wins the tie.
+	// same: nothing tells the mirror edge apart.
 	for (bool colours : { false, true }) {
 		MatchingInput plain = in;
 		MatchingOptions off = o;
@@ -371,8 +371,9 @@ TEST(Matching, FlankColoursTellTheTwoEdgesOfABarApart)
 			plain.flanksA = plain.flanksB = nullptr;
 		auto q = buildMatchingProblem(plain, off);
 		ASSERT_TRUE(q.has_value());
-		EXPECT_DOUBLE_EQ(q->costs[0], 0.0);
-		EXPECT_DOUBLE_EQ(q->costs[1], 0.0);
+		ASSERT_EQ(q->costs.size(), 3u);
+		for (double cost : q->costs)
+			EXPECT_DOUBLE_EQ(cost, 0.0);
 	}
 }
 
