@@ -72,14 +72,22 @@ ShiftedPair shiftedPair(int n, cv::Point2f shift, unsigned seed)
 	return s;
 }
 
-MatchingInput inputOf(const ShiftedPair &s)
+/// A's and B's edglets and descriptors, the rest of the input at its
+/// defaults; the arguments must outlive the result.
+MatchingInput inputOf(const std::vector<Edglet> &a, const cv::Mat &da, const std::vector<Edglet> &b,
+                      const cv::Mat &db)
 {
 	MatchingInput in;
-	in.edgletsA = &s.a;
-	in.descriptorsA = &s.da;
-	in.edgletsB = &s.b;
-	in.descriptorsB = &s.db;
+	in.edgletsA = &a;
+	in.descriptorsA = &da;
+	in.edgletsB = &b;
+	in.descriptorsB = &db;
 	return in;
+}
+
+MatchingInput inputOf(const ShiftedPair &s)
+{
+	return inputOf(s.a, s.da, s.b, s.db);
 }
 
 TEST(Matching, TranslatedTwinsAreMatched)
@@ -124,11 +132,7 @@ TEST(Matching, CostFollowsEquation41)
 	b[1].orientation = 0.2f;
 	cv::Mat da = (cv::Mat_<float>(1, 3) << 0.f, 1.f, 2.f);
 	cv::Mat db = (cv::Mat_<float>(2, 3) << 0.f, 1.f, 2.f, 1.f, 1.f, 0.f);
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	in.iteration = 2;
 	MatchingOptions o;
 	o.a = 2.0;
@@ -152,11 +156,7 @@ TEST(Matching, SearchRadiusShrinksToItsFloor)
 	b[0].position = { 120.f, 100.f }; // 20 px
 	b[1].position = { 100.f, 105.f }; // 5 px
 	cv::Mat da = cv::Mat::zeros(1, 4, CV_32F), db = cv::Mat::zeros(2, 4, CV_32F);
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	const MatchingOptions o; // 40 px, decay 0.6, floor 6 px
 	auto columnsAt = [&](int iteration) {
 		in.iteration = iteration;
@@ -188,11 +188,7 @@ TEST(Matching, KeepsTheCheapestCandidates)
 	}
 	cv::Mat da = cv::Mat::ones(1, 4, CV_32F);
 	cv::Mat db = cv::Mat::zeros(30, 4, CV_32F);
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	MatchingOptions o;
 	o.orientationWeight = 0.0;
 	auto p = buildMatchingProblem(in, o);
@@ -213,11 +209,7 @@ TEST(Matching, ConstraintForcesMatchInsideRegion)
 	b[0].position = { 102.f, 100.f }; // nearest to a[0], outside regionInB
 	b[1].position = { 115.f, 100.f }; // inside regionInB
 	cv::Mat da = cv::Mat::zeros(2, 4, CV_32F), db = cv::Mat::zeros(2, 4, CV_32F);
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	MatchingOptions o;
 	o.occlusionCost = 5.0;
 
@@ -298,11 +290,7 @@ TEST(Matching, ChiSquareComparesTheHistogramsBinByBin)
 	const cv::Mat da = (cv::Mat_<float>(1, 4) << 0.5f, 0.5f, 0.f, 0.f);
 	const cv::Mat db = (cv::Mat_<float>(2, 4) << 0.5f, 0.f, 0.5f, 0.f, //
 	                    0.f, 0.f, 0.25f, 0.75f);
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	MatchingOptions o;
 	o.orientationWeight = 0.0;
 	o.chiSquare = false;
@@ -339,11 +327,7 @@ TEST(Matching, FlankColoursTellTheTwoEdgesOfABarApart)
 	const cv::Mat fb = (cv::Mat_<float>(3, 6) << 20.f, 0.f, 0.f, 90.f, 0.f, 0.f, //
 	                    90.f, 0.f, 0.f, 20.f, 0.f, 0.f, //
 	                    20.f, 0.f, 0.f, 90.f, 0.f, 0.f);
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	in.flanksA = &fa;
 	in.flanksB = &fb;
 	MatchingOptions o;
@@ -388,11 +372,7 @@ TEST(Matching, OcclusionCostDecaysWithIteration)
 		a[i].position = b[i].position = { 50.f + 100.f * (i % 8), 50.f + 100.f * (i / 8) };
 		db.at<float>(i, i % kWidth) = 0.3f + 0.05f * static_cast<float>(i);
 	}
-	MatchingInput in;
-	in.edgletsA = &a;
-	in.descriptorsA = &da;
-	in.edgletsB = &b;
-	in.descriptorsB = &db;
+	MatchingInput in = inputOf(a, da, b, db);
 	MatchingOptions o;
 	o.orientationWeight = 0.0;
 	o.chiSquare = false; // the distance is then the one non-zero entry
@@ -556,11 +536,7 @@ RealisticPair realisticPair(int n, unsigned seed)
 TEST(Matching, ResultDoesNotDependOnThreadCount)
 {
 	const RealisticPair r = realisticPair(3000, 8);
-	MatchingInput in;
-	in.edgletsA = &r.a;
-	in.descriptorsA = &r.da;
-	in.edgletsB = &r.b;
-	in.descriptorsB = &r.db;
+	MatchingInput in = inputOf(r.a, r.da, r.b, r.db);
 	const int threads = cv::getNumThreads();
 	cv::setNumThreads(1);
 	auto p1 = buildMatchingProblem(in, MatchingOptions {});
@@ -582,11 +558,7 @@ TEST(Matching, MatchingSizedTiming)
 	// Prints (does not assert) the time of building and solving a 960x540
 	// sized round; checks that the undisturbed points find their twins.
 	const RealisticPair r = realisticPair(8000, 9);
-	MatchingInput in;
-	in.edgletsA = &r.a;
-	in.descriptorsA = &r.da;
-	in.edgletsB = &r.b;
-	in.descriptorsB = &r.db;
+	MatchingInput in = inputOf(r.a, r.da, r.b, r.db);
 	const MatchingOptions o;
 	for (int iteration : { 0, 2, 0 }) {
 		in.iteration = iteration;
