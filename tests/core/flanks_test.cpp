@@ -49,7 +49,7 @@ cv::Mat verticalEdge()
 TEST(Flanks, ReadTheColourAheadOfAndBehindTheNormal)
 {
 	const cv::Mat image = verticalEdge();
-	FlankOptions o; // offset 1.5, sigma 1: both reads lie beyond the blur
+	FlankOptions o; // at 5 px both reads lie well beyond the default blur
 	o.offset = 5.0f;
 	// Normal +x: ahead is blue, behind is red; normal pointing to -x (the
 	// same line, theta = pi - tiny) swaps them.
