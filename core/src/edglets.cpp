@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -34,17 +35,12 @@ constexpr int kKMeansIterations = 20;
 // Residual masses below this (half-disc mass is 1) count as zero.
 constexpr double kMassEpsilon = 1e-7;
 
-/// One (wedge, weight) share of a disc pixel.
-struct WedgeShare {
+/// One (wedge, weight) share of a disc pixel: its offset in the padded label
+/// image, the wedge, and the part of the pixel's Gaussian weight in it.
+struct DiscShare {
+	int offset;
 	int wedge;
 	float weight;
-};
-
-/// A disc pixel: its offset in the padded label image and its wedge shares.
-struct DiscPixel {
-	int offset;
-	int firstShare;
-	int shareCount;
 };
 
 /// Gaussian disc split into 2K wedges, weights normalised so that every
@@ -52,8 +48,12 @@ struct DiscPixel {
 struct Disc {
 	int radius = 0;
 	int wedges = 0;
-	std::vector<DiscPixel> pixels;
-	std::vector<WedgeShare> shares;
+	/// Every pixel's shares, ordered so that consecutive shares lie in
+	/// different wedges (round robin over the wedges). Accumulating them in
+	/// that order never adds into the cell the previous share just wrote,
+	/// which would serialise the additions on the store.
+	std::vector<DiscShare> shares;
+	std::vector<int> offsets; ///< Offset of every disc pixel, once each.
 	std::vector<float> wedgeMass; ///< Summed weight of each wedge.
 };
 
@@ -103,21 +103,28 @@ Disc buildDisc(double sigma, int orientations, int paddedStride)
 	for (double v : acc)
 		total += v;
 	const double halfMass = total / 2.0;
+	std::vector<std::vector<DiscShare>> byWedge(disc.wedges);
 	for (int dy = -r; dy <= r; ++dy)
 		for (int dx = -r; dx <= r; ++dx) {
-			DiscPixel pixel { dy * paddedStride + dx,
-				          static_cast<int>(disc.shares.size()), 0 };
+			bool inside = false;
 			for (int j = 0; j < disc.wedges; ++j) {
 				const double w = cell(dx, dy, j);
 				if (w > 0.0) {
-					disc.shares.push_back(
-					        { j, static_cast<float>(w / halfMass) });
-					++pixel.shareCount;
+					byWedge[j].push_back({ dy * paddedStride + dx, j,
+					                       static_cast<float>(w / halfMass) });
+					inside = true;
 				}
 			}
-			if (pixel.shareCount > 0)
-				disc.pixels.push_back(pixel);
+			if (inside)
+				disc.offsets.push_back(dy * paddedStride + dx);
 		}
+	size_t longest = 0;
+	for (const auto &w : byWedge)
+		longest = std::max(longest, w.size());
+	for (size_t k = 0; k < longest; ++k)
+		for (const auto &w : byWedge)
+			if (k < w.size())
+				disc.shares.push_back(w[k]);
 	disc.wedgeMass.assign(disc.wedges, 0.0f);
 	for (int j = 0; j < disc.wedges; ++j) {
 		double mass = 0.0;
@@ -550,9 +557,11 @@ cv::Mat candidateMask(const cv::Mat &lab, const cv::Mat &labels, int radius, dou
 
 /// Per-thread working memory of the Compass kernel.
 struct CompassScratch {
-	float rows[kMaxPalette * kMaxWedges];
+	/// Wedge masses per present label; one more row takes the reference
+	/// label's shares, which are not used.
+	float rows[(kMaxPalette + 1) * kMaxWedges];
 	int present[kMaxPalette];
-	int slot[kMaxPalette];
+	int rowOf[kMaxPalette]; ///< Offset of each present label's row in rows.
 	double residual[kMaxWedges / 2][kMaxPalette];
 	ResidualEmd emd;
 };
@@ -564,30 +573,28 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 {
 	const int wedges = disc.wedges;
 	const int orientations = wedges / 2;
-	std::fill(scratch.slot, scratch.slot + paletteSize, -1);
 	// The centre's label is the reference and is not accumulated: its wedge
 	// masses are the disc's minus the other labels', which halves the work
-	// next to an edge.
+	// next to an edge. Present labels get rows 1.. in increasing label order.
 	const int reference = centre[0];
-	scratch.slot[reference] = 0;
+	static_assert(kMaxPalette <= 64, "labels are collected in a 64-bit set");
+	uint64_t seen = 0;
+	for (const int offset : disc.offsets)
+		seen |= uint64_t { 1 } << centre[offset];
+	seen &= ~(uint64_t { 1 } << reference);
 	scratch.present[0] = reference;
-	std::fill_n(scratch.rows, wedges, 0.0f);
+	scratch.rowOf[reference] = kMaxPalette * wedges; // the unused row
 	int count = 1;
-	for (const DiscPixel &pixel : disc.pixels) {
-		const int label = centre[pixel.offset];
-		if (label == reference)
-			continue;
-		if (scratch.slot[label] < 0) {
-			scratch.slot[label] = count;
-			scratch.present[count] = label;
-			std::fill_n(scratch.rows + count * wedges, wedges, 0.0f);
-			++count;
-		}
-		float *row = scratch.rows + scratch.slot[label] * wedges;
-		const WedgeShare *share = disc.shares.data() + pixel.firstShare;
-		for (int e = 0; e < pixel.shareCount; ++e)
-			row[share[e].wedge] += share[e].weight;
+	for (uint64_t rest = seen; rest != 0; rest &= rest - 1) {
+		const int label = std::countr_zero(rest);
+		scratch.present[count] = label;
+		scratch.rowOf[label] = count * wedges;
+		++count;
 	}
+	std::fill_n(scratch.rows, count * wedges, 0.0f);
+	std::fill_n(scratch.rows + kMaxPalette * wedges, wedges, 0.0f);
+	for (const DiscShare &share : disc.shares)
+		scratch.rows[scratch.rowOf[centre[share.offset]] + share.wedge] += share.weight;
 	for (int j = 0; j < wedges; ++j) {
 		float others = 0.0f;
 		for (int q = 1; q < count; ++q)
@@ -763,6 +770,7 @@ CompassResponse runCompass(const cv::Mat &bgr, const EdgletOptions &options)
 	CompassResponse response;
 	response.strength = cv::Mat::zeros(bgr.size(), CV_32F);
 	response.orientation = cv::Mat::zeros(bgr.size(), CV_32F);
+	response.lab = lab;
 	cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range &range) {
 		auto scratch = std::make_unique<CompassScratch>();
 		for (int y = range.start * kStripeRows;

@@ -48,15 +48,16 @@ float labDistance(const float *a, const float *b)
 
 } // namespace
 
-Result<cv::Mat> computeFlankColours(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
+Result<cv::Mat> computeFlankColours(const cv::Mat &input, const std::vector<Edglet> &edglets,
                                     const FlankOptions &options)
 {
 	FlankOptions o = options;
 	if (const Validation v = o.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument, "computeFlankColours: " + v.message);
-	if (bgr.empty() || bgr.type() != CV_8UC3)
+	if (input.empty() || (input.type() != CV_8UC3 && input.type() != CV_32FC3))
 		return makeError(ErrorCode::InvalidArgument,
-		                 "computeFlankColours: the image must be a non-empty CV_8UC3");
+		                 "computeFlankColours: the image must be a non-empty CV_8UC3 "
+		                 "(BGR) or CV_32FC3 (CIE Lab)");
 	for (const Edglet &e : edglets)
 		if (!std::isfinite(e.position.x) || !std::isfinite(e.position.y) ||
 		    !std::isfinite(e.orientation))
@@ -67,12 +68,18 @@ Result<cv::Mat> computeFlankColours(const cv::Mat &bgr, const std::vector<Edglet
 	cv::Mat lab(static_cast<int>(edglets.size()), kFlankColumns, CV_32F);
 	if (edglets.empty())
 		return lab;
-	cv::Mat image;
-	bgr.convertTo(image, CV_32F, 1.0 / 255.0);
-	cv::cvtColor(image, image, cv::COLOR_BGR2Lab);
-	if (o.sigma > 0.0)
-		cv::GaussianBlur(image, image, cv::Size(0, 0), o.sigma, o.sigma,
+	cv::Mat image = input;
+	if (input.type() == CV_8UC3) {
+		input.convertTo(image, CV_32F, 1.0 / 255.0);
+		cv::cvtColor(image, image, cv::COLOR_BGR2Lab);
+	}
+	if (o.sigma > 0.0) {
+		// Not in place: the image may be the caller's Lab.
+		cv::Mat blurred;
+		cv::GaussianBlur(image, blurred, cv::Size(0, 0), o.sigma, o.sigma,
 		                 cv::BORDER_REPLICATE);
+		image = blurred;
+	}
 	for (int i = 0; i < lab.rows; ++i) {
 		const Edglet &e = edglets[i];
 		const cv::Point2f n(std::cos(e.orientation) * o.offset,

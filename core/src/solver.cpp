@@ -173,7 +173,8 @@ Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
 		return std::unexpected(descriptors.error());
 	p.descriptors = std::move(*descriptors);
 	if (options.matching.colourWeight > 0.0) {
-		auto flanks = computeFlankColours(image, p.edglets.edglets, options.flanks);
+		auto flanks = computeFlankColours(p.edglets.response.lab, p.edglets.edglets,
+		                                  options.flanks);
 		if (!flanks)
 			return std::unexpected(flanks.error());
 		p.flanks = std::move(*flanks);

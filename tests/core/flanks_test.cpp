@@ -116,6 +116,35 @@ TEST(Flanks, DistancePairsTheFacingFlanks)
 	EXPECT_GT(apart, 0.5f);
 }
 
+TEST(Flanks, TheCompassLabGivesTheSameColoursAsTheImage)
+{
+	// A textured real-looking image: two edges and noise, so that the blur
+	// and the bilinear reads see varied values.
+	cv::Mat image = verticalEdge();
+	cv::Mat noise(image.size(), CV_8UC3);
+	cv::randu(noise, cv::Scalar::all(0), cv::Scalar::all(40));
+	image += noise;
+	image.rowRange(0, 20).setTo(cv::Scalar(kDark[0], kDark[1], kDark[2]));
+	auto set = detectEdglets(image, {});
+	ASSERT_TRUE(set.has_value());
+	ASSERT_GT(set->edglets.size(), 20u);
+	const cv::Mat lab = set->response.lab;
+	ASSERT_EQ(lab.type(), CV_32FC3);
+	ASSERT_EQ(lab.size(), image.size());
+	const cv::Mat before = lab.clone();
+
+	auto fromImage = computeFlankColours(image, set->edglets, {});
+	auto fromLab = computeFlankColours(lab, set->edglets, {});
+	ASSERT_TRUE(fromImage.has_value());
+	ASSERT_TRUE(fromLab.has_value());
+	EXPECT_EQ(cv::norm(*fromImage, *fromLab, cv::NORM_INF), 0.0);
+	EXPECT_EQ(cv::norm(lab, before, cv::NORM_INF), 0.0) << "the caller's Lab was changed";
+	// The Lab really is the image's: its top rows are the dark grey.
+	const cv::Vec3f dark = labOf(kDark);
+	for (int c = 0; c < 3; ++c)
+		EXPECT_NEAR(lab.at<cv::Vec3f>(5, 5)[c], dark[c], 1e-3f) << "channel " << c;
+}
+
 TEST(Flanks, BadInputIsRejected)
 {
 	const cv::Mat image = verticalEdge();
@@ -129,6 +158,9 @@ TEST(Flanks, BadInputIsRejected)
 	cv::Mat grey;
 	cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
 	expectInvalid(computeFlankColours(grey, one, {}), "grey image");
+	cv::Mat lab16;
+	image.convertTo(lab16, CV_16UC3);
+	expectInvalid(computeFlankColours(lab16, one, {}), "16-bit image");
 	const float nan = std::numeric_limits<float>::quiet_NaN();
 	expectInvalid(computeFlankColours(image, { at(nan, 1.f, 0.f) }, {}), "NaN position");
 	expectInvalid(computeFlankColours(image, { at(1.f, 1.f, nan) }, {}), "NaN orientation");

@@ -57,6 +57,9 @@ struct EdgletOptions {
 struct CompassResponse {
 	cv::Mat strength; ///< CV_32F, max over orientations of the EMD, [0, 1].
 	cv::Mat orientation; ///< CV_32F, normal angle of the maximum, radians [0, pi).
+	/// CV_32FC3, the image in CIE Lab (L in [0, 100]) as the operator saw it:
+	/// the 8-bit BGR scaled to [0, 1], then OpenCV's COLOR_BGR2Lab.
+	cv::Mat lab;
 };
 
 /// \brief Edglets of one image and the threshold that produced them.

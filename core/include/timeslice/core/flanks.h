@@ -37,12 +37,14 @@ inline constexpr int kFlankColumns = 6;
 /// e_i - offset n_i, with n_i = (cos theta_i, sin theta_i) the edglet's
 /// normal, read bilinearly from the image smoothed by sigma (the border
 /// replicated).
-/// \param[in] bgr CV_8UC3 image the edglets were detected in.
+/// \param[in] image The image the edglets were detected in: CV_8UC3 BGR,
+///            or its CV_32FC3 CIE Lab as CompassResponse::lab holds it (which
+///            saves converting it again; the result is the same).
 /// \return CV_32F, rows = edglets.size(), kFlankColumns columns.
-/// \retval ErrorCode::InvalidArgument Empty or not CV_8UC3 image, invalid
+/// \retval ErrorCode::InvalidArgument Empty, or neither CV_8UC3 nor CV_32FC3 image, invalid
 ///         options, or an edglet with a non-finite position or orientation.
 /// \context Deterministic, whatever the thread count.
-Result<cv::Mat> computeFlankColours(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
+Result<cv::Mat> computeFlankColours(const cv::Mat &image, const std::vector<Edglet> &edglets,
                                     const FlankOptions &options);
 
 /// \brief How different two edglets' flanks are: the mean CIE Lab distance
