@@ -156,7 +156,8 @@ std::vector<std::vector<cv::Point>> segmentSamples(const Segmentation &segmentat
 	return samples;
 }
 
-Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
+Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options,
+                         SuperpixelCache &superpixels)
 {
 	Prepared p;
 	p.image = image;
@@ -164,7 +165,8 @@ Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options)
 	if (!edglets)
 		return std::unexpected(edglets.error());
 	p.edglets = std::move(*edglets);
-	auto segmentation = segmentImage(image, p.edglets.edglets, options.segmentation);
+	auto segmentation =
+	        segmentImage(image, p.edglets.edglets, options.segmentation, &superpixels);
 	if (!segmentation)
 		return std::unexpected(segmentation.error());
 	p.segmentation = std::move(*segmentation);
@@ -739,12 +741,13 @@ template <typename F, typename G> void both(F &&first, G &&second)
 /// The perceptual fields both ways (ch. 4), coarse to fine: with
 /// levels > 1 the pair is first solved at half size, and that field seeds
 /// the first round of matching here, so motions beyond the search radius
-/// are found.
-Result<std::pair<cv::Mat, cv::Mat>> solvePerceptual(const cv::Mat &a, const cv::Mat &b,
-                                                    const Constraints &constraints,
-                                                    const SolverOptions &options, int levels,
-                                                    const ProgressCallback &progress,
-                                                    SolveStats &st)
+/// are found. \p superpixelsA and \p superpixelsB carry each image's FH
+/// superpixels from a level to the next finer one, whose working image is
+/// often the coarser level's image.
+Result<std::pair<cv::Mat, cv::Mat>>
+solvePerceptual(const cv::Mat &a, const cv::Mat &b, const Constraints &constraints,
+                const SolverOptions &options, int levels, const ProgressCallback &progress,
+                SolveStats &st, SuperpixelCache &superpixelsA, SuperpixelCache &superpixelsB)
 {
 	cv::Mat initAB, initBA;
 	if (levels > 1 && std::min(a.cols, a.rows) >= 2 * options.pyramidMinSize) {
@@ -771,7 +774,8 @@ Result<std::pair<cv::Mat, cv::Mat>> solvePerceptual(const cv::Mat &a, const cv::
 				for (cv::Point2f &p : *polygon)
 					p = cv::Point2f(p.x * sx, p.y * sy);
 		SolveStats coarseStats;
-		auto fields = solvePerceptual(ha, hb, scaled, coarse, levels - 1, {}, coarseStats);
+		auto fields = solvePerceptual(ha, hb, scaled, coarse, levels - 1, {}, coarseStats,
+		                              superpixelsA, superpixelsB);
 		if (!fields)
 			return std::unexpected(fields.error());
 		auto upsample = [&](const cv::Mat &f) {
@@ -793,7 +797,8 @@ Result<std::pair<cv::Mat, cv::Mat>> solvePerceptual(const cv::Mat &a, const cv::
 	if (!report(progress, "edglets, segments, descriptors", 0.1))
 		return cancelled();
 	Result<Prepared> pa, pb;
-	both([&] { pa = prepare(a, options); }, [&] { pb = prepare(b, options); });
+	both([&] { pa = prepare(a, options, superpixelsA); },
+	     [&] { pb = prepare(b, options, superpixelsB); });
 	if (!pa)
 		return std::unexpected(pa.error());
 	if (!pb)
@@ -867,8 +872,10 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 				return cancelled();
 			out.flowBToA = disFlow(greyB, greyA);
 		} else {
-			auto fields = solvePerceptual(a, b, constraints, options_,
-			                              options_.pyramidLevels, progress, st);
+			SuperpixelCache superpixelsA, superpixelsB;
+			auto fields =
+			        solvePerceptual(a, b, constraints, options_, options_.pyramidLevels,
+			                        progress, st, superpixelsA, superpixelsB);
 			if (!fields)
 				return std::unexpected(fields.error());
 			out.flowAToB = std::move(fields->first);

@@ -96,7 +96,8 @@ std::vector<std::pair<std::uint64_t, int>> borderLengths(const cv::Mat &labels)
 }
 
 /// FH labels at full resolution, compacted to 0 .. n-1 in scan order.
-int superpixelLabels(const cv::Mat &bgr, const SegmentationOptions &options, cv::Mat &labels)
+int superpixelLabels(const cv::Mat &bgr, const SegmentationOptions &options, SuperpixelCache *cache,
+                     cv::Mat &labels)
 {
 	cv::Mat working = bgr;
 	const int longer = std::max(bgr.cols, bgr.rows);
@@ -106,11 +107,17 @@ int superpixelLabels(const cv::Mat &bgr, const SegmentationOptions &options, cv:
 		                    std::max(1, static_cast<int>(std::lround(bgr.rows * scale))));
 		cv::resize(bgr, working, size, 0, 0, cv::INTER_AREA);
 	}
-	auto fh = cv::ximgproc::segmentation::createGraphSegmentation(options.sigma, options.k,
-	                                                              options.minSize);
 	cv::Mat small;
-	fh->processImage(working, small);
-	CV_Assert(small.type() == CV_32S && small.size() == working.size());
+	if (const cv::Mat *known = cache ? cache->find(working, options) : nullptr) {
+		small = known->clone();
+	} else {
+		auto fh = cv::ximgproc::segmentation::createGraphSegmentation(
+		        options.sigma, options.k, options.minSize);
+		fh->processImage(working, small);
+		CV_Assert(small.type() == CV_32S && small.size() == working.size());
+		if (cache)
+			cache->store(working, options, small);
+	}
 	if (working.size() != bgr.size())
 		cv::resize(small, labels, bgr.size(), 0, 0, cv::INTER_NEAREST);
 	else
@@ -189,8 +196,29 @@ std::vector<int> mergeSparseSegments(int count, const std::vector<int> &edgletCo
 
 } // namespace
 
+const cv::Mat *SuperpixelCache::find(const cv::Mat &working,
+                                     const SegmentationOptions &options) const
+{
+	if (labels_.empty() || working.size() != working_.size() ||
+	    working.type() != working_.type() || options.sigma != sigma_ || options.k != k_ ||
+	    options.minSize != minSize_ || cv::norm(working, working_, cv::NORM_INF) != 0.0)
+		return nullptr;
+	++hits_;
+	return &labels_;
+}
+
+void SuperpixelCache::store(const cv::Mat &working, const SegmentationOptions &options,
+                            const cv::Mat &labels)
+{
+	working_ = working.clone();
+	labels_ = labels.clone();
+	sigma_ = options.sigma;
+	k_ = options.k;
+	minSize_ = options.minSize;
+}
+
 Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
-                                  const SegmentationOptions &options)
+                                  const SegmentationOptions &options, SuperpixelCache *cache)
 {
 	SegmentationOptions checked = options;
 	if (const Validation v = checked.validate(); !v.ok())
@@ -227,7 +255,7 @@ Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> 
 		}
 
 		cv::Mat labels;
-		const int count = superpixelLabels(bgr, checked, labels);
+		const int count = superpixelLabels(bgr, checked, cache, labels);
 
 		std::vector<int> edgletCount(count, 0);
 		for (const cv::Point &p : pixelOf)

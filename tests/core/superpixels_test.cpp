@@ -21,6 +21,7 @@ using timeslice::core::ErrorCode;
 using timeslice::core::Segmentation;
 using timeslice::core::SegmentationOptions;
 using timeslice::core::segmentImage;
+using timeslice::core::SuperpixelCache;
 
 const cv::Scalar kColours[4] = { cv::Scalar(200, 30, 30), cv::Scalar(30, 200, 30),
 	                         cv::Scalar(30, 30, 200), cv::Scalar(220, 220, 40) };
@@ -369,6 +370,59 @@ TEST(Superpixels, DeterministicAcrossRunsAndThreadCounts)
 		EXPECT_EQ(one->edgletsOfSegment, other->edgletsOfSegment);
 		EXPECT_EQ(one->neighbours, other->neighbours);
 	}
+}
+
+void expectSame(const Segmentation &a, const Segmentation &b, const char *what)
+{
+	ASSERT_EQ(a.count, b.count) << what;
+	EXPECT_EQ(cv::norm(a.labels, b.labels, cv::NORM_INF), 0.0) << what;
+	EXPECT_EQ(a.edgletsOfSegment, b.edgletsOfSegment) << what;
+	EXPECT_EQ(a.neighbours, b.neighbours) << what;
+}
+
+TEST(Superpixels, CacheReusesTheCoarserLevelsSuperpixels)
+{
+	// A 640x360 frame works at 320x180, which is exactly its half-size
+	// pyramid level: segmenting that level first lets the frame reuse it.
+	const cv::Size size(640, 360);
+	const cv::Mat frame = timeslice::test::texturedImage(size, 9, 20);
+	cv::Mat half;
+	cv::resize(frame, half, cv::Size(320, 180), 0, 0, cv::INTER_AREA);
+	const std::vector<Edglet> frameEdglets = randomEdglets(size, 2000, 3);
+	const std::vector<Edglet> halfEdglets = randomEdglets(half.size(), 600, 4);
+	SegmentationOptions options;
+	options.maxWorkingSize = 320;
+
+	SuperpixelCache cache;
+	auto halfCached = segmentImage(half, halfEdglets, options, &cache);
+	EXPECT_EQ(cache.hits(), 0);
+	auto frameCached = segmentImage(frame, frameEdglets, options, &cache);
+	EXPECT_EQ(cache.hits(), 1);
+	auto halfPlain = segmentImage(half, halfEdglets, options);
+	auto framePlain = segmentImage(frame, frameEdglets, options);
+	ASSERT_TRUE(halfCached && frameCached && halfPlain && framePlain);
+	expectSame(*halfCached, *halfPlain, "half size");
+	expectSame(*frameCached, *framePlain, "frame");
+	EXPECT_GT(framePlain->count, 10);
+
+	// Other FH options, or another image, are not served from the cache.
+	SegmentationOptions coarser = options;
+	coarser.k = 400.0f;
+	auto other = segmentImage(frame, frameEdglets, coarser, &cache);
+	ASSERT_TRUE(other);
+	EXPECT_EQ(cache.hits(), 1);
+	expectSame(*other, *segmentImage(frame, frameEdglets, coarser), "other options");
+	cv::Mat shifted = frame.clone();
+	shifted.at<cv::Vec3b>(100, 100) += cv::Vec3b(30, 30, 30);
+	auto moved = segmentImage(shifted, frameEdglets, coarser, &cache);
+	ASSERT_TRUE(moved);
+	EXPECT_EQ(cache.hits(), 1);
+	expectSame(*moved, *segmentImage(shifted, frameEdglets, coarser), "other image");
+	// The same again is.
+	auto again = segmentImage(shifted, frameEdglets, coarser, &cache);
+	ASSERT_TRUE(again);
+	EXPECT_EQ(cache.hits(), 2);
+	expectSame(*again, *moved, "repeated");
 }
 
 TEST(Superpixels, InvalidInputsAreRejected)
