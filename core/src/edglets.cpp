@@ -48,10 +48,10 @@ struct DiscShare {
 struct Disc {
 	int radius = 0;
 	int wedges = 0;
-	/// Every pixel's shares, ordered so that consecutive shares lie in
-	/// different wedges (round robin over the wedges). Accumulating them in
-	/// that order never adds into the cell the previous share just wrote,
-	/// which would serialise the additions on the store.
+	/// Every pixel's shares, round robin over the wedges: consecutive shares
+	/// lie in different wedges wherever the wedges still have shares, so an
+	/// addition seldom goes into the cell the previous one just wrote (which
+	/// would serialise the additions on the store).
 	std::vector<DiscShare> shares;
 	std::vector<int> offsets; ///< Offset of every disc pixel, once each.
 	std::vector<float> wedgeMass; ///< Summed weight of each wedge.

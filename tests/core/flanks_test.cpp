@@ -118,7 +118,7 @@ TEST(Flanks, DistancePairsTheFacingFlanks)
 
 TEST(Flanks, TheCompassLabGivesTheSameColoursAsTheImage)
 {
-	// A textured real-looking image: two edges and noise, so that the blur
+	// Two colour regions, a dark band and noise, so that the blur
 	// and the bilinear reads see varied values.
 	cv::Mat image = verticalEdge();
 	cv::Mat noise(image.size(), CV_8UC3);
