@@ -883,8 +883,9 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 			if (options_.preset == Preset::Hybrid) {
 				if (!report(progress, "fusion with dense flow", 0.85))
 					return cancelled();
-				const cv::Mat denseAB = disFlow(greyA, greyB);
-				const cv::Mat denseBA = disFlow(greyB, greyA);
+				cv::Mat denseAB, denseBA;
+				both([&] { denseAB = disFlow(greyA, greyB); },
+				     [&] { denseBA = disFlow(greyB, greyA); });
 				// Where dense flow is consistent almost nowhere (wide
 				// baselines), its per-pixel wins are coincidences of
 				// colour: it is not used at all.
@@ -900,17 +901,25 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 					        consistencyError(out.flowAToB, out.flowBToA);
 					const cv::Mat perceptualErrorBA =
 					        consistencyError(out.flowBToA, out.flowAToB);
-					cv::Mat fusedAB =
-					        fuse(a, b, out.flowAToB, perceptualErrorAB, denseAB,
-					             denseErrorAB, options_);
-					out.flowBToA = fuse(b, a, out.flowBToA, perceptualErrorBA,
-					                    denseBA, denseErrorBA, options_);
+					cv::Mat fusedAB, fusedBA;
+					both(
+					        [&] {
+						        fusedAB = fuse(a, b, out.flowAToB,
+						                       perceptualErrorAB, denseAB,
+						                       denseErrorAB, options_);
+					        },
+					        [&] {
+						        fusedBA = fuse(b, a, out.flowBToA,
+						                       perceptualErrorBA, denseBA,
+						                       denseErrorBA, options_);
+					        });
 					out.flowAToB = std::move(fusedAB);
+					out.flowBToA = std::move(fusedBA);
 				}
 				if (!report(progress, "variational refinement", 0.9))
 					return cancelled();
-				refine(greyA, greyB, out.flowAToB, options_);
-				refine(greyB, greyA, out.flowBToA, options_);
+				both([&] { refine(greyA, greyB, out.flowAToB, options_); },
+				     [&] { refine(greyB, greyA, out.flowBToA, options_); });
 			}
 		}
 		out.validA = consistency(out.flowAToB, out.flowBToA, options_.consistencyTolerance);
