@@ -334,21 +334,23 @@ struct PairCost {
 		colour = in.flanksA && o.colourWeight > 0.0;
 	}
 
-	double turn(cv::Point2d dirA, int j) const
+	/// cos(theta_i - theta_j) from A's (cos, sin) and B edglet j's.
+	double cosine(cv::Point2d dirA, int j) const { return dirA.dot(directionsB[j]); }
+
+	double turn(double cosine) const
 	{
 		if (!(options.orientationWeight > 0.0))
 			return 0.0;
-		return options.orientationWeight *
-		       std::max(0.0, 1.0 - std::abs(dirA.dot(directionsB[j])));
+		return options.orientationWeight * std::max(0.0, 1.0 - std::abs(cosine));
 	}
 
-	double flank(int i, cv::Point2d dirA, int j) const
+	double flank(int i, int j, double cosine) const
 	{
 		if (!colour)
 			return 0.0;
 		return options.colourWeight * flankDistance(input.flanksA->ptr<float>(i),
 		                                            input.flanksB->ptr<float>(j),
-		                                            dirA.dot(directionsB[j]) < 0.0);
+		                                            cosine < 0.0);
 	}
 
 	double descriptor(int i, int j) const
@@ -431,10 +433,11 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 					        opts.a / (1.0 + std::exp(-opts.b * dist));
 					// Every term is >= 0: a candidate that loses on the
 					// cheaper ones alone is dropped before the dearer ones.
-					double terms = pairCost.turn(dirA, j);
+					const double cosine = pairCost.cosine(dirA, j);
+					double terms = pairCost.turn(cosine);
 					if (kept.rejects(dterm * terms, j))
 						return;
-					terms += pairCost.flank(i, dirA, j);
+					terms += pairCost.flank(i, j, cosine);
 					if (kept.rejects(dterm * terms, j))
 						return;
 					const double cost =
