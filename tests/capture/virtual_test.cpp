@@ -287,3 +287,197 @@ TEST(VirtualBackend, APacedCameraHoldsFramesForALateHostThenSkips)
 		          virtualSettings(c)->timing.deviceNsOf((*second)->sequence));
 	}
 }
+
+namespace {
+
+/// Frame \p sequence of \p config, as the camera delivers it.
+std::vector<std::uint8_t> frameOf(const CameraConfig &config, std::uint64_t sequence)
+{
+	auto bytes = virtualFrameBytes(config, sequence);
+	EXPECT_TRUE(bytes) << bytes.error().message;
+	return bytes ? *bytes : std::vector<std::uint8_t> {};
+}
+
+} // namespace
+
+TEST(VirtualFlash, AFrameInsideTheFlashIsOnePlusGainBrighter)
+{
+	// 25 frames/s, open shutter: frame 10 is exposed over [380, 420] ms,
+	// well inside a flash from 370 to 470 ms.
+	for (PixelFormat f : { PixelFormat::Bgr8, PixelFormat::Mono8, PixelFormat::BayerRggb8 }) {
+		const CameraConfig dark = camera(f);
+		const CameraConfig lit = camera(
+		        f, { { "flash", "370" }, { "flash_ms", "100" }, { "flash_gain", "0.5" } });
+		const auto settings = virtualSettings(lit);
+		ASSERT_TRUE(settings) << settings.error().message;
+		EXPECT_DOUBLE_EQ(settings->view.exposureS, 0.040);
+		EXPECT_EQ(settings->scene.flash.litFraction(settings->timing.timeOf(10), 0.040),
+		          1.0);
+		const auto a = frameOf(dark, 10), b = frameOf(lit, 10);
+		ASSERT_EQ(a.size(), b.size());
+		int unclamped = 0;
+		for (std::size_t i = 0; i < a.size(); ++i) {
+			const long expected = std::min(255L, std::lround(a[i] * 1.5));
+			ASSERT_EQ(b[i], expected) << "byte " << i;
+			unclamped += expected < 255;
+		}
+		EXPECT_GT(unclamped, static_cast<int>(a.size()) / 2);
+		// Frames whose exposure misses the flash are today's bytes exactly.
+		for (std::uint64_t n : { 0, 8, 13, 20 })
+			EXPECT_EQ(frameOf(dark, n), frameOf(lit, n)) << "frame " << n;
+	}
+}
+
+TEST(VirtualFlash, AFrameStraddlingTheEdgeGetsItsShareOfTheLight)
+{
+	// Frame 10 is exposed over [380, 420] ms; the flash starts at 390 ms and
+	// so lights 30 ms of its 40: f = 0.75. With exposure_us = 10000 the
+	// window shrinks to [395, 405] and lies inside the flash.
+	const std::map<std::string, std::string> options { { "flash", "390, 2000" },
+		                                           { "flash_gain", "0.8" } };
+	const CameraConfig dark = camera(PixelFormat::Mono8),
+	                   lit = camera(PixelFormat::Mono8, options);
+	const auto settings = virtualSettings(lit);
+	ASSERT_TRUE(settings) << settings.error().message;
+	ASSERT_EQ(settings->scene.flash.onsetsS.size(), 2u);
+	EXPECT_DOUBLE_EQ(settings->scene.flash.durationS, 0.060);
+	const double t = settings->timing.timeOf(10);
+	const double f = settings->scene.flash.litFraction(t, settings->view.exposureS);
+	EXPECT_NEAR(f, 0.75, 1e-12);
+	// The trailing edge at 450 ms cuts frame 11's window [420, 460] at 3/4 too.
+	EXPECT_NEAR(settings->scene.flash.litFraction(settings->timing.timeOf(11), 0.040), 0.75,
+	            1e-12);
+	const auto a = frameOf(dark, 10), b = frameOf(lit, 10);
+	ASSERT_EQ(a.size(), b.size());
+	const double factor = 1 + 0.8 * 0.75;
+	for (std::size_t i = 0; i < a.size(); ++i) {
+		const double expected = a[i] * factor;
+		if (expected < 254.5)
+			ASSERT_LE(std::abs(b[i] - expected), 0.5 + 1e-9) << "byte " << i;
+		else
+			ASSERT_EQ(b[i], 255) << "byte " << i;
+	}
+	// The mean follows the fraction: (1 + 0.8 f) times the unlit mean.
+	const cv::Mat ma(120, 160, CV_8UC1, const_cast<std::uint8_t *>(a.data()));
+	const cv::Mat mb(120, 160, CV_8UC1, const_cast<std::uint8_t *>(b.data()));
+	cv::Mat clampedExpected;
+	ma.convertTo(clampedExpected, CV_8U, factor);
+	EXPECT_NEAR(cv::mean(mb)[0], cv::mean(clampedExpected)[0], 0.01);
+
+	CameraConfig shortExposure = lit;
+	shortExposure.exposureUs = 10000; // brightness 1: the nominal exposure
+	const auto shortSettings = virtualSettings(shortExposure);
+	ASSERT_TRUE(shortSettings);
+	EXPECT_DOUBLE_EQ(shortSettings->view.exposureS, 0.010);
+	EXPECT_EQ(shortSettings->scene.flash.litFraction(t, 0.010), 1.0);
+	const auto c = frameOf(shortExposure, 10);
+	for (std::size_t i = 0; i < a.size(); ++i)
+		ASSERT_EQ(c[i], std::min(255L, std::lround(a[i] * 1.8))) << "byte " << i;
+}
+
+TEST(VirtualFlash, LitFractionIntegratesTheBoxOverTheWindow)
+{
+	VirtualFlash flash;
+	flash.onsetsS = { 1.0 };
+	flash.durationS = 0.1;
+	EXPECT_EQ(flash.litFraction(0.5, 0.04), 0.0);
+	EXPECT_NEAR(flash.litFraction(1.0, 0.04), 0.5, 1e-12); // centred on the onset
+	EXPECT_NEAR(flash.litFraction(0.99, 0.04), 0.25, 1e-12);
+	EXPECT_EQ(flash.litFraction(1.05, 0.04), 1.0);
+	EXPECT_NEAR(flash.litFraction(1.1, 0.04), 0.5, 1e-12); // centred on the end
+	EXPECT_NEAR(flash.litFraction(1.05, 0.2), 0.5, 1e-12); // the pulse inside the window
+	EXPECT_EQ(flash.litFraction(1.05, 0.0), 1.0); // an instant inside
+	EXPECT_EQ(flash.litFraction(1.1, 0.0), 0.0); // the end is outside
+	flash.onsetsS.push_back(1.05); // overlapping pulses add their light
+	EXPECT_NEAR(flash.litFraction(1.07, 0.02), 2.0, 1e-12);
+}
+
+TEST(VirtualFlash, ResultsAreTheSameWithAWarmCacheAndAfterTheFlash)
+{
+	// Frames before, during, across and after the flash, in every format,
+	// rendered with one warm cache against a cold one each: equal. The
+	// frames after it equal the unlit scene's.
+	VirtualSceneOptions options { 9, 4, {} };
+	options.flash.onsetsS = { 0.30 };
+	options.flash.durationS = 0.15;
+	options.flash.gain = 0.7;
+	const VirtualScene lit(options), dark(VirtualSceneOptions { 9, 4, {} });
+	for (PixelFormat f : { PixelFormat::Bgr8, PixelFormat::Mono8, PixelFormat::BayerRggb8 }) {
+		VirtualView view;
+		view.size = cv::Size(96, 64);
+		view.position = 1;
+		view.brightness = 1.2;
+		view.exposureS = 0.03;
+		VirtualRenderCache warm, warmDark;
+		const std::size_t bytes = timeslice::core::frameBytes(f, 96, 64);
+		int litFrames = 0;
+		for (double t = 0.2; t < 0.6; t += 0.02) {
+			std::vector<std::uint8_t> a(bytes), b(bytes), c(bytes);
+			lit.render(view, t, f, a.data(), warm);
+			VirtualRenderCache cold;
+			lit.render(view, t, f, b.data(), cold);
+			ASSERT_EQ(a, b) << "t=" << t;
+			dark.render(view, t, f, c.data(), warmDark);
+			const bool flashed = options.flash.litFraction(t, view.exposureS) > 0;
+			litFrames += flashed;
+			if (flashed)
+				EXPECT_NE(a, c) << "t=" << t;
+			else
+				EXPECT_EQ(a, c) << "t=" << t;
+		}
+		EXPECT_GE(litFrames, 8);
+	}
+	// The exact scene stays unlit unless asked.
+	VirtualView view;
+	view.size = cv::Size(64, 48);
+	view.exposureS = 0.03;
+	EXPECT_EQ(cv::norm(lit.renderBgr(view, 0.4), dark.renderBgr(view, 0.4), cv::NORM_INF), 0.0);
+	EXPECT_GT(cv::norm(lit.renderBgr(view, 0.4, true), dark.renderBgr(view, 0.4), cv::NORM_INF),
+	          0.0);
+}
+
+TEST(VirtualFlash, BadValuesAreNamed)
+{
+	const std::pair<std::map<std::string, std::string>, const char *> cases[] = {
+		{ { { "flash", "500" }, { "flash_ms", "-5" } }, "flash_ms" },
+		{ { { "flash", "500" }, { "flash_ms", "0" } }, "flash_ms" },
+		{ { { "flash", "500" }, { "flash_ms", "long" } }, "flash_ms" },
+		{ { { "flash", "500" }, { "flash_gain", "bright" } }, "flash_gain" },
+		{ { { "flash", "500" }, { "flash_gain", "-2" } }, "flash_gain" },
+		{ { { "flash", "soon" } }, "flash" },
+		{ { { "flash", "500, later" } }, "flash" },
+		{ { { "flash", "500," } }, "flash" },
+		{ { { "flash", "" } }, "flash" },
+		{ { { "flash", "nan" } }, "flash" },
+	};
+	for (const auto &[options, name] : cases) {
+		auto settings = virtualSettings(camera(PixelFormat::Bgr8, options));
+		ASSERT_FALSE(settings) << name;
+		EXPECT_EQ(settings.error().code, ErrorCode::InvalidArgument);
+		EXPECT_NE(settings.error().message.find(std::string("option ") + name + " ="),
+		          std::string::npos)
+		        << settings.error().message;
+	}
+	// A list with brackets reads as one without.
+	auto listed = virtualSettings(camera(PixelFormat::Bgr8, { { "flash", "[500, 1520.5]" } }));
+	ASSERT_TRUE(listed) << listed.error().message;
+	EXPECT_EQ(listed->scene.flash.onsetsS, (std::vector<double> { 0.5, 1.5205 }));
+}
+
+TEST(VirtualFlash, ARigFileTakesTheOnsetsAsACommaSeparatedString)
+{
+	auto rig =
+	        parseRig("version: 1\n"
+	                 "cameras:\n"
+	                 "  - id: a\n"
+	                 "    backend: virtual\n"
+	                 "    options: { flash: \"500, 1520.5\", flash_ms: 40, flash_gain: 1 }\n",
+	                 "flash.yaml");
+	ASSERT_TRUE(rig) << rig.error().message;
+	ASSERT_EQ(rig->cameras.size(), 1u);
+	auto settings = virtualSettings(rig->cameras[0]);
+	ASSERT_TRUE(settings) << settings.error().message;
+	EXPECT_EQ(settings->scene.flash.onsetsS, (std::vector<double> { 0.5, 1.5205 }));
+	EXPECT_DOUBLE_EQ(settings->scene.flash.durationS, 0.040);
+	EXPECT_DOUBLE_EQ(settings->scene.flash.gain, 1.0);
+}

@@ -138,8 +138,11 @@ public:
 		return std::vector<DeviceInfo> { DeviceInfo {
 			"virtual", "scene",
 			"procedural scene with moving, occluding panels (options: seed, objects, "
-			"layout arc|line, start_offset_ms, jitter_us, paced, fail_after, "
-			"skip_every)",
+			"layout arc|line, step_deg, radius_m, spacing_m, start_offset_ms, "
+			"jitter_us, "
+			"paced, fail_after, skip_every, buffers, flash (onsets in ms, \"500, "
+			"1520.5\"), "
+			"flash_ms, flash_gain)",
 			virtualCapabilities() } };
 	}
 

@@ -4,12 +4,15 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <mutex>
 #include <numbers>
 #include <set>
+#include <string_view>
 
 #include <opencv2/imgproc.hpp>
 
@@ -182,7 +185,7 @@ bool sameView(const VirtualView &a, const VirtualView &b)
 {
 	return a.layout == b.layout && a.position == b.position && a.angleDeg == b.angleDeg &&
 	       a.stepDeg == b.stepDeg && a.radiusM == b.radiusM && a.spacingM == b.spacingM &&
-	       a.size == b.size && a.brightness == b.brightness;
+	       a.size == b.size && a.brightness == b.brightness && a.exposureS == b.exposureS;
 }
 
 std::array<std::uint8_t, 256> brightnessLut(double brightness)
@@ -192,6 +195,41 @@ std::array<std::uint8_t, 256> brightnessLut(double brightness)
 		lut[static_cast<std::size_t>(v)] =
 		        cv::saturate_cast<std::uint8_t>(std::lround(v * brightness));
 	return lut;
+}
+
+/// Numbers separated by commas, optionally in brackets ("[500, 1520.5]");
+/// nothing when any is not a finite number.
+std::optional<std::vector<double>> parseNumberList(const std::string &text)
+{
+	std::string_view rest(text);
+	auto trim = [](std::string_view v) {
+		while (!v.empty() && std::isspace(static_cast<unsigned char>(v.front())))
+			v.remove_prefix(1);
+		while (!v.empty() && std::isspace(static_cast<unsigned char>(v.back())))
+			v.remove_suffix(1);
+		return v;
+	};
+	rest = trim(rest);
+	if (rest.size() >= 2 && rest.front() == '[' && rest.back() == ']')
+		rest = trim(rest.substr(1, rest.size() - 2));
+	std::vector<double> values;
+	while (!rest.empty()) {
+		const std::size_t comma = rest.find(',');
+		const std::string_view item = trim(rest.substr(0, comma));
+		double value = 0;
+		const auto [end, ec] =
+		        std::from_chars(item.data(), item.data() + item.size(), value);
+		if (item.empty() || ec != std::errc() || end != item.data() + item.size() ||
+		    !std::isfinite(value))
+			return std::nullopt;
+		values.push_back(value);
+		if (comma == std::string_view::npos)
+			break;
+		rest = rest.substr(comma + 1);
+		if (trim(rest).empty())
+			return std::nullopt; // a trailing comma
+	}
+	return values;
 }
 
 } // namespace
@@ -211,8 +249,34 @@ void VirtualView::pose(cv::Matx33d &camFromWorld, cv::Vec3d &centreInWorld) cons
 	camFromWorld = cv::Matx33d(c, 0, s, 0, 1, 0, -s, 0, c);
 }
 
-VirtualScene::VirtualScene(const VirtualSceneOptions &options) : data_(buildScene(options))
+double VirtualFlash::litFraction(double timeS, double exposureS) const
+{
+	double f = 0;
+	if (exposureS <= 0) {
+		for (const double onset : onsetsS)
+			if (timeS >= onset && timeS < onset + durationS)
+				f += 1;
+		return f;
+	}
+	const double from = timeS - exposureS / 2, to = timeS + exposureS / 2;
+	for (const double onset : onsetsS) {
+		const double end = onset + durationS;
+		if (from >= onset && to <= end)
+			f += 1; // exactly: the window lies inside the pulse
+		else if (to > onset && from < end)
+			f += (std::min(to, end) - std::max(from, onset)) / exposureS;
+	}
+	return f;
+}
+
+VirtualScene::VirtualScene(const VirtualSceneOptions &options)
+    : data_(buildScene(options)), flash_(options.flash)
 {}
+
+const VirtualFlash &VirtualScene::flash() const
+{
+	return flash_;
+}
 
 int VirtualScene::objectCount() const
 {
@@ -271,11 +335,19 @@ void convertRegion(const cv::Mat &bgr, cv::Rect box, PixelFormat format,
 void VirtualScene::render(const VirtualView &view, double timeS, PixelFormat format,
                           std::uint8_t *out, VirtualRenderCache &cache) const
 {
+	renderLit(view, timeS, format, out, cache,
+	          flash_.gain * flash_.litFraction(timeS, view.exposureS));
+}
+
+void VirtualScene::renderLit(const VirtualView &view, double timeS, PixelFormat format,
+                             std::uint8_t *out, VirtualRenderCache &cache, double flashGain) const
+{
 	const cv::Size size = view.size;
 	const auto lut = brightnessLut(view.brightness);
 	const bool identity = view.brightness == 1.0;
 	const cv::Rect all(0, 0, size.width, size.height);
 	// The background and the cameras do not move: render it once per view.
+	// The cache holds it unlit, so a flash never outlives its frame.
 	if (!cache.valid_ || !sameView(cache.view_, view) || cache.format_ != format) {
 		cache.backgroundBgr_.create(size, CV_8UC3);
 		drawPlane(cache.backgroundBgr_, data_->background,
@@ -317,6 +389,21 @@ void VirtualScene::render(const VirtualView &view, double timeS, PixelFormat for
 	std::sort(draws.begin(), draws.end(), [](const Draw &a, const Draw &b) {
 		return a.depth > b.depth || (a.depth == b.depth && a.index < b.index);
 	});
+	if (flashGain != 0) {
+		// A flash lights every pixel: compose and convert the whole frame,
+		// with the flash in the exposure's table. Outside this frame's
+		// panels the working image may hold an earlier frame's panels, so
+		// it starts again from the background.
+		cache.backgroundBgr_.copyTo(cache.bgr_);
+		for (const auto &d : draws) {
+			const Panel &p = data_->panels[static_cast<std::size_t>(d.index)];
+			drawPlane(cache.bgr_, p.texture, d.h, d.box, false);
+		}
+		convertRegion(cache.bgr_, all, format,
+		              brightnessLut(view.brightness * (1 + flashGain)), false, out,
+		              size.width);
+		return;
+	}
 	std::memcpy(out, cache.backgroundOut_.data(), cache.backgroundOut_.size());
 	if (dirty.empty())
 		return;
@@ -334,11 +421,12 @@ void VirtualScene::render(const VirtualView &view, double timeS, PixelFormat for
 	convertRegion(cache.bgr_, dirty, format, lut, identity, out, size.width);
 }
 
-cv::Mat VirtualScene::renderBgr(const VirtualView &view, double timeS) const
+cv::Mat VirtualScene::renderBgr(const VirtualView &view, double timeS, bool withFlash) const
 {
 	cv::Mat out(view.size, CV_8UC3);
 	VirtualRenderCache cache;
-	render(view, timeS, PixelFormat::Bgr8, out.data, cache);
+	renderLit(view, timeS, PixelFormat::Bgr8, out.data, cache,
+	          withFlash ? flash_.gain * flash_.litFraction(timeS, view.exposureS) : 0.0);
 	return out;
 }
 
@@ -365,10 +453,11 @@ std::uint64_t VirtualCameraSettings::sequenceOf(std::uint64_t index) const
 
 Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 {
-	static const std::set<std::string> known = { "seed",       "objects",         "layout",
-		                                     "step_deg",   "radius_m",        "spacing_m",
-		                                     "paced",      "start_offset_ms", "jitter_us",
-		                                     "fail_after", "skip_every",      "buffers" };
+	static const std::set<std::string> known = {
+		"seed",       "objects", "layout",          "step_deg",  "radius_m",
+		"spacing_m",  "paced",   "start_offset_ms", "jitter_us", "fail_after",
+		"skip_every", "buffers", "flash",           "flash_ms",  "flash_gain"
+	};
 	for (const auto &[key, value] : config.options)
 		if (!known.contains(key)) {
 			std::string list;
@@ -392,8 +481,11 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 	s.view.angleDeg = config.angleDeg;
 	s.view.brightness = (config.exposureUs > 0 ? config.exposureUs / 10000.0 : 1.0) *
 	                    (config.gain > 0 ? std::pow(10.0, config.gain / 20.0) : 1.0);
+	s.view.exposureS = config.exposureUs > 0 ? config.exposureUs / 1e6
+	                   : config.rate > 0     ? 1.0 / config.rate
+	                                         : 0.0;
 	double seed = 7, objects = 4, offsetMs = 0, jitterUs = 0, failAfter = 0, skipEvery = 0,
-	       buffers = 4;
+	       buffers = 4, flashMs = s.scene.flash.durationS * 1000;
 	struct NumberOption {
 		const char *key;
 		double *value;
@@ -410,6 +502,8 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 		{ "fail_after", &failAfter, 0, 1e12 },
 		{ "skip_every", &skipEvery, 0, 1e12 },
 		{ "buffers", &buffers, 1, 1024 },
+		{ "flash_ms", &flashMs, 1e-3, 1e6 },
+		{ "flash_gain", &s.scene.flash.gain, -1, 1000 },
 	};
 	for (const auto &n : numbers) {
 		auto v = config.numberOption(n.key, *n.value);
@@ -439,6 +533,16 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 			return bad("paced",
 			           "paced must be true or false, not '" + it->second + "'");
 	}
+	if (const auto it = config.options.find("flash"); it != config.options.end()) {
+		auto onsets = parseNumberList(it->second);
+		if (!onsets || onsets->empty())
+			return bad("flash", "option flash = '" + it->second +
+			                            "' is not a list of onset times in ms (e.g. "
+			                            "\"500, 1520.5\")");
+		for (const double ms : *onsets)
+			s.scene.flash.onsetsS.push_back(ms / 1000.0);
+	}
+	s.scene.flash.durationS = flashMs / 1000.0;
 	s.scene.seed = static_cast<std::uint64_t>(seed);
 	s.scene.objects = static_cast<int>(objects);
 	s.timing.rate = config.rate;

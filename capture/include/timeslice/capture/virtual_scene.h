@@ -25,10 +25,32 @@ enum class RigLayout {
 	Line, ///< On a straight line (world x), all looking along +z.
 };
 
+/// \brief Flashes of light on the scene clock: each one a box pulse that
+/// multiplies the scene's light by (1 + gain) while it is on.
+///
+/// A camera integrates the light over its exposure window [t - e/2, t + e/2]
+/// around the frame's time t, so a frame sees the fraction
+/// f = (time the window overlaps the pulses) / e of the flash and its pixels
+/// are multiplied by (1 + gain f) (then rounded and clamped to 255): a frame
+/// that straddles an edge of the flash is partly bright, as a real sensor's
+/// is. Pulses that overlap add their light.
+struct VirtualFlash {
+	std::vector<double> onsetsS; ///< Start of each flash, seconds on the scene clock.
+	double durationS = 0.060; ///< Length of each flash, seconds (> 0).
+	double gain = 0.5; ///< Light added while a flash is on, relative to the scene's.
+
+	/// \brief The fraction f of the exposure window of length \p exposureS
+	/// centred on \p timeS that the flashes light (the sum over pulses; 0
+	/// without flashes). \p exposureS = 0 samples the instant \p timeS
+	/// (1 inside a pulse [onset, onset + duration), else 0).
+	double litFraction(double timeS, double exposureS) const;
+};
+
 /// \brief Scene settings; the same seed gives the same scene in every camera.
 struct VirtualSceneOptions {
 	std::uint64_t seed = 7; ///< Textures and motion.
 	int objects = 4; ///< Textured panels moving in front of the background (0..8).
+	VirtualFlash flash; ///< Flashes of light (none by default).
 };
 
 /// \brief A viewpoint on the rig. World frame: metres, x right, y down, z
@@ -42,6 +64,9 @@ struct VirtualView {
 	double spacingM = 0.1; ///< Line: metres between neighbouring indices.
 	cv::Size size { 640, 480 }; ///< Image size in pixels; focal length = width.
 	double brightness = 1; ///< Exposure x gain relative to the nominal 10 ms, 0 dB.
+	/// Length (seconds) of the exposure window centred on the frame's time
+	/// over which the scene's flashes are integrated; 0 samples the instant.
+	double exposureS = 0;
 
 	/// \brief Rotation camFromWorld and centre (in world) of this view.
 	void pose(cv::Matx33d &camFromWorld, cv::Vec3d &centreInWorld) const;
@@ -68,18 +93,30 @@ private:
 class VirtualScene
 {
 public:
-	/// \brief Builds (or reuses, per seed and object count) the scene's textures.
+	/// \brief Builds (or reuses, per seed and object count) the scene's
+	/// textures, and keeps the options' flashes.
 	explicit VirtualScene(const VirtualSceneOptions &options);
 
-	/// \brief The exact BGR8 image seen from \p view at scene time \p timeS (seconds).
-	cv::Mat renderBgr(const VirtualView &view, double timeS) const;
+	/// \brief The exact BGR8 image seen from \p view at scene time \p timeS
+	/// (seconds): without the scene's flashes (the ground truth of the
+	/// geometry, for interpolation), or, when \p withFlash, lit as render()
+	/// lights it over view.exposureS.
+	cv::Mat renderBgr(const VirtualView &view, double timeS, bool withFlash = false) const;
 
 	/// \brief Renders into \p out (frameBytes(format, view.size) bytes) in
 	/// \p format. Bayer is sampled from the BGR image per site (RGGB), grey
-	/// is OpenCV's BGR2GRAY; exposure (view.brightness) scales each sample.
-	/// \param[in,out] cache Reused state of this camera (see VirtualRenderCache).
+	/// is OpenCV's BGR2GRAY; exposure (view.brightness) scales each sample,
+	/// and so does the flash, by 1 + gain f with f =
+	/// flash.litFraction(timeS, view.exposureS) (see VirtualFlash). A frame
+	/// with f = 0 is byte-identical to the scene without flashes.
+	/// \param[in,out] cache Reused state of this camera (see VirtualRenderCache);
+	///                  it never holds a flash, so results are the same with
+	///                  or without a warm cache.
 	void render(const VirtualView &view, double timeS, PixelFormat format, std::uint8_t *out,
 	            VirtualRenderCache &cache) const;
+
+	/// \brief The flashes this scene was built with.
+	const VirtualFlash &flash() const;
 
 	/// \brief Number of moving objects.
 	int objectCount() const;
@@ -89,7 +126,12 @@ public:
 	struct Data;
 
 private:
+	/// Renders with the light multiplied by 1 + \p flashGain (0: none).
+	void renderLit(const VirtualView &view, double timeS, PixelFormat format, std::uint8_t *out,
+	               VirtualRenderCache &cache, double flashGain) const;
+
 	std::shared_ptr<const Data> data_;
+	VirtualFlash flash_;
 };
 
 /// \brief Frame timing of a virtual camera: frame n is exposed at
@@ -116,7 +158,16 @@ struct VirtualTiming {
 /// (frames; then the camera reports itself lost), skip_every (frames; the
 /// device skips one sequence number after every so many), buffers (frames
 /// a paced camera holds for a late host, like a driver's buffer queue;
-/// default 4: a frame later than that is skipped).
+/// default 4: a frame later than that is skipped), flash (onset times in
+/// ms on the scene clock, one number or a comma-separated list such as
+/// "500, 1520.5", optionally in brackets), flash_ms (length of each flash,
+/// default 60), flash_gain (light added while a flash is on, relative to the
+/// scene's, default 0.5; see VirtualFlash).
+///
+/// A camera's exposure window, over which it integrates the flashes
+/// (view.exposureS), is its exposure_us when set, else the whole frame
+/// interval 1 / rate (an open shutter), centred on each frame's time, which
+/// is also its device timestamp.
 struct VirtualCameraSettings {
 	VirtualSceneOptions scene;
 	VirtualView view;
