@@ -31,6 +31,8 @@ set(OpenGL_GL_PREFERENCE GLVND)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 
 find_package(PkgConfig REQUIRED)
+# Content addresses of the field cache (XXH3-128 of both images' bytes).
+pkg_check_modules(TS_XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 # Capture backends: AUTO builds each one whose library is found; ON requires it.
 set(TS_ENABLE_FFMPEG AUTO CACHE STRING "file capture backend through FFmpeg (AUTO, ON, OFF)")

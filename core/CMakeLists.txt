@@ -2,7 +2,7 @@
 # Copyright (C) 2026 The Timeslice authors
 file(GLOB TS_CORE_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 set(TS_CORE_PRIVATE_LIBS OpenImageIO::OpenImageIO yaml-cpp nlohmann_json::nlohmann_json
-  Threads::Threads)
+  Threads::Threads PkgConfig::TS_XXHASH)
 if(TS_HAVE_FFMPEG)
   list(APPEND TS_CORE_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
 endif()

@@ -12,7 +12,8 @@ packages=(
 	libgtest-dev libgmock-dev libbenchmark-dev
 	libopencv-dev libopencv-contrib-dev opencv-doc
 	libopenimageio-dev openimageio-tools
-	libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
+	libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libxxhash-dev
+	sound-theme-freedesktop
 	ffmpeg
 	libegl-dev libgl-dev libgl1-mesa-dri
 	libglfw3-dev xvfb xauth

@@ -311,6 +311,9 @@ core::TakeManifest initialManifest(const Rig &rig, const fs::path &takeDir,
 		t.height = c.height;
 		t.rate = c.rate;
 		t.position = c.angleDeg ? *c.angleDeg : c.position;
+		t.positionY = c.angleDeg ? std::nullopt : c.positionY;
+		t.positionGiven = c.positionGiven;
+		t.exposureUs = c.exposureUs;
 		m.cameras.push_back(t);
 	}
 	return m;

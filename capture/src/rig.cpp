@@ -94,11 +94,24 @@ void applyCameraKeys(const std::string &file, const YAML::Node &node, CameraConf
 			cam.height = scalar<int>(file, value[1], "size height");
 		} else if (key == "rate")
 			cam.rate = scalar<double>(file, value, "rate");
-		else if (key == "position")
-			cam.position = scalar<double>(file, value, "position");
-		else if (key == "angle_deg")
+		else if (key == "position") {
+			// A scalar places the camera along a line or arc, [x, y] in a
+			// 2-D array.
+			if (value.IsSequence()) {
+				if (value.size() != 2)
+					fail(at(file, value),
+					     "position must be a number or [x, y]");
+				cam.position = scalar<double>(file, value[0], "position x");
+				cam.positionY = scalar<double>(file, value[1], "position y");
+			} else {
+				cam.position = scalar<double>(file, value, "position");
+				cam.positionY.reset();
+			}
+			cam.positionGiven = true;
+		} else if (key == "angle_deg") {
 			cam.angleDeg = scalar<double>(file, value, "angle_deg");
-		else if (key == "exposure_us")
+			cam.positionGiven = true;
+		} else if (key == "exposure_us")
 			cam.exposureUs = scalar<double>(file, value, "exposure_us");
 		else if (key == "gain")
 			cam.gain = scalar<double>(file, value, "gain");

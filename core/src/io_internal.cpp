@@ -3,14 +3,58 @@
 #include "io_internal.h"
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
+#include <sstream>
 #include <system_error>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace timeslice::core::internal {
 
 namespace fs = std::filesystem;
+
+Result<void> writeTextAtomic(const fs::path &path, const std::string &text)
+{
+	const fs::path tmp = temporarySibling(path);
+	const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+	if (fd < 0)
+		return makeError(ErrorCode::IoError,
+		                 path.string() + ": cannot write (" + std::strerror(errno) + ")");
+	int err = 0;
+	std::size_t done = 0;
+	while (done < text.size()) {
+		const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+		if (n < 0 && errno == EINTR)
+			continue;
+		if (n <= 0) {
+			err = n < 0 ? errno : EIO;
+			break;
+		}
+		done += static_cast<std::size_t>(n);
+	}
+	if (err == 0 && ::fsync(fd) != 0)
+		err = errno;
+	::close(fd);
+	if (err != 0) {
+		std::error_code ec;
+		fs::remove(tmp, ec);
+		return makeError(ErrorCode::IoError,
+		                 path.string() + ": cannot write (" + std::strerror(err) + ")");
+	}
+	return commitTemporary(tmp, path);
+}
+
+std::string readText(const fs::path &path, bool &ok)
+{
+	std::ifstream in(path, std::ios::binary);
+	ok = static_cast<bool>(in);
+	std::ostringstream s;
+	s << in.rdbuf();
+	return s.str();
+}
 
 std::string globalOiioError()
 {

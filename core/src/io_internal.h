@@ -53,6 +53,15 @@ Result<void> commitTemporary(const std::filesystem::path &temporary,
 Result<void> writeImageAtomic(const std::filesystem::path &path, const OIIO::ImageSpec &spec,
                               OIIO::TypeDesc format, const void *data, OIIO::stride_t ystride);
 
+/// \brief Writes \p text to \p path atomically: a temporary sibling,
+/// fsync, then rename into place.
+/// \retval ErrorCode::IoError Writing failed (the message names \p path and
+///         the system's reason); nothing is left behind.
+Result<void> writeTextAtomic(const std::filesystem::path &path, const std::string &text);
+
+/// \brief The whole of \p path as text; \p ok says whether it could be opened.
+std::string readText(const std::filesystem::path &path, bool &ok);
+
 /// \brief OIIO::geterror() with a fallback text when it is empty.
 std::string globalOiioError();
 

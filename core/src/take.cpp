@@ -130,25 +130,32 @@ json cameraToJson(const TakeCamera &c)
 	json gaps = json::array();
 	for (const auto &g : c.gaps)
 		gaps.push_back(gapToJson(g));
-	return json { { "id", c.id },
-		      { "backend", c.backend },
-		      { "device", c.device },
-		      { "format", std::string(pixelFormatName(c.format)) },
-		      { "width", c.width },
-		      { "height", c.height },
-		      { "rate", c.rate },
-		      { "position", c.position },
-		      { "frames", c.frames },
-		      { "dropped", c.dropped },
-		      { "sequence_gaps", c.sequenceGaps },
-		      { "first_sequence", c.firstSequence },
-		      { "last_sequence", c.lastSequence },
-		      { "first_device_ns", c.firstDeviceNs },
-		      { "last_device_ns", c.lastDeviceNs },
-		      { "first_host_ns", c.firstHostNs },
-		      { "last_host_ns", c.lastHostNs },
-		      { "lost", c.lost },
-		      { "gaps", gaps } };
+	json j { { "id", c.id },
+		 { "backend", c.backend },
+		 { "device", c.device },
+		 { "format", std::string(pixelFormatName(c.format)) },
+		 { "width", c.width },
+		 { "height", c.height },
+		 { "rate", c.rate },
+		 { "position", c.position },
+		 { "frames", c.frames },
+		 { "dropped", c.dropped },
+		 { "sequence_gaps", c.sequenceGaps },
+		 { "first_sequence", c.firstSequence },
+		 { "last_sequence", c.lastSequence },
+		 { "first_device_ns", c.firstDeviceNs },
+		 { "last_device_ns", c.lastDeviceNs },
+		 { "first_host_ns", c.firstHostNs },
+		 { "last_host_ns", c.lastHostNs },
+		 { "lost", c.lost },
+		 { "gaps", gaps } };
+	if (c.positionY)
+		j["position_y"] = *c.positionY;
+	if (!c.positionGiven)
+		j["position_given"] = false;
+	if (c.exposureUs > 0)
+		j["exposure_us"] = c.exposureUs;
+	return j;
 }
 
 /// The FFV1 frame store's codec parameters (manifest "codec").
@@ -179,6 +186,10 @@ TakeCamera cameraFromJson(const json &j)
 	c.height = j.at("height").get<int>();
 	c.rate = j.value("rate", 0.0);
 	c.position = j.value("position", 0.0);
+	if (j.contains("position_y"))
+		c.positionY = j.at("position_y").get<double>();
+	c.positionGiven = j.value("position_given", true);
+	c.exposureUs = j.value("exposure_us", 0.0);
 	c.frames = j.value("frames", std::uint64_t { 0 });
 	c.dropped = j.value("dropped", std::uint64_t { 0 });
 	c.sequenceGaps = j.value("sequence_gaps", std::uint64_t { 0 });
@@ -251,38 +262,6 @@ Result<std::vector<JournalRecord>> readJournal(const fs::path &path, std::size_t
 	}
 	validBytes = pos;
 	return records;
-}
-
-Result<void> writeTextAtomic(const fs::path &path, const std::string &text)
-{
-	const fs::path tmp = internal::temporarySibling(path);
-	const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-	if (fd < 0)
-		return makeError(ErrorCode::IoError,
-		                 path.string() + ": cannot write (" + errnoText(errno) + ")");
-	int err = 0;
-	const bool ok = writeAll(fd, reinterpret_cast<const std::uint8_t *>(text.data()),
-	                         text.size(), err) &&
-	                ::fsync(fd) == 0;
-	if (!ok && err == 0)
-		err = errno;
-	::close(fd);
-	if (!ok) {
-		std::error_code ec;
-		fs::remove(tmp, ec);
-		return makeError(ErrorCode::IoError,
-		                 path.string() + ": cannot write (" + errnoText(err) + ")");
-	}
-	return internal::commitTemporary(tmp, path);
-}
-
-std::string readText(const fs::path &path, bool &ok)
-{
-	std::ifstream in(path, std::ios::binary);
-	ok = static_cast<bool>(in);
-	std::ostringstream s;
-	s << in.rdbuf();
-	return s.str();
 }
 
 } // namespace
@@ -649,7 +628,7 @@ TakeWriter::~TakeWriter() = default;
 
 Result<void> TakeWriter::writeManifest(const TakeManifest &manifest)
 {
-	return writeTextAtomic(dir_ / "manifest.json", manifestToJson(manifest));
+	return internal::writeTextAtomic(dir_ / "manifest.json", manifestToJson(manifest));
 }
 
 Result<TakeReader> TakeReader::open(const fs::path &dir, OpenOptions options)
@@ -663,7 +642,7 @@ Result<TakeReader> TakeReader::open(const fs::path &dir, OpenOptions options)
 		                                              dir.string() +
 		                                              " is not a Timeslice take");
 	bool readOk = false;
-	const std::string text = readText(manifestPath, readOk);
+	const std::string text = internal::readText(manifestPath, readOk);
 	if (!readOk)
 		return makeError(ErrorCode::IoError, manifestPath.string() + ": cannot read");
 	auto manifest = manifestFromJson(text, manifestPath.string());
@@ -746,8 +725,8 @@ Result<TakeReader> TakeReader::open(const fs::path &dir, OpenOptions options)
 			note += "; " + n;
 		reader.repairNote_ = note;
 		if (options.repair)
-			if (auto ok =
-			            writeTextAtomic(manifestPath, manifestToJson(reader.manifest_));
+			if (auto ok = internal::writeTextAtomic(manifestPath,
+			                                        manifestToJson(reader.manifest_));
 			    !ok)
 				return std::unexpected(ok.error());
 	}

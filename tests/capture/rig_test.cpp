@@ -124,3 +124,29 @@ TEST(Rig, MissingFileIsNotFound)
 	EXPECT_EQ(rig.error().code, timeslice::core::ErrorCode::NotFound);
 	EXPECT_NE(rig.error().message.find("/nonexistent/rig.yaml"), std::string::npos);
 }
+
+TEST(Rig, PositionsOnALineOnAnArcAndInAPlane)
+{
+	auto rig = parseRig("version: 1\n"
+	                    "defaults: { backend: virtual }\n"
+	                    "cameras:\n"
+	                    "  - { id: a }\n"
+	                    "  - { id: b, position: 3.5 }\n"
+	                    "  - { id: c, angle_deg: -12 }\n"
+	                    "  - { id: d, position: [1, 2] }\n",
+	                    "rig.yaml");
+	ASSERT_TRUE(rig) << rig.error().message;
+	const auto &cams = rig->cameras;
+	EXPECT_FALSE(cams[0].positionGiven); // At its index: the order may be estimated.
+	EXPECT_EQ(cams[0].position, 0);
+	EXPECT_TRUE(cams[1].positionGiven);
+	EXPECT_EQ(cams[1].position, 3.5);
+	EXPECT_FALSE(cams[1].positionY);
+	EXPECT_TRUE(cams[2].positionGiven);
+	EXPECT_EQ(cams[2].angleDeg.value_or(0), -12);
+	EXPECT_TRUE(cams[3].positionGiven);
+	EXPECT_EQ(cams[3].position, 1);
+	EXPECT_EQ(cams[3].positionY.value_or(0), 2);
+	expectError("version: 1\ncameras:\n  - { id: a, backend: virtual, position: [1, 2, 3] }\n",
+	            3, "position must be a number or [x, y]");
+}

@@ -46,7 +46,12 @@ struct CameraConfig {
 	int height = 480; ///< Pixels.
 	double rate = 30; ///< Frames per second requested.
 	double position = 0; ///< Place along the rig: camera index (may be fractional).
+	/// Second coordinate of a 2-D camera array (rig file "position: [x, y]").
+	std::optional<double> positionY;
 	std::optional<double> angleDeg; ///< Place on an arc rig in degrees, if given.
+	/// Whether the rig file placed the camera ("position" or "angle_deg");
+	/// otherwise position is its index and the order may be estimated.
+	bool positionGiven = false;
 	double exposureUs = 0; ///< Exposure time in microseconds; 0 = device default.
 	double gain = 0; ///< Gain in dB; 0 = device default.
 	/// Backend-specific settings (see each backend and rigs/README in README.md).

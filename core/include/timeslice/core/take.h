@@ -42,6 +42,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -136,6 +137,12 @@ struct TakeCamera {
 	int height = 0;
 	double rate = 0; ///< Requested frames per second.
 	double position = 0; ///< Place along the rig (index or angle, as the rig says).
+	/// Second coordinate of a camera in a 2-D array ("position_y"), if any.
+	std::optional<double> positionY;
+	/// Whether the rig placed the camera; false when position is only its
+	/// index in the rig file (the lattice may then estimate the order).
+	bool positionGiven = true;
+	double exposureUs = 0; ///< Exposure time set in the rig, microseconds; 0 = device default.
 
 	// Statistics (rebuilt from the journal when a manifest is repaired).
 	std::uint64_t frames = 0; ///< Frames held in the frame store.
@@ -284,6 +291,8 @@ public:
 	}
 
 	const TakeManifest &manifest() const { return manifest_; }
+	/// \brief The take folder.
+	const std::filesystem::path &dir() const { return dir_; }
 	/// \brief What open() repaired (empty when nothing needed it).
 	const std::string &repairNote() const { return repairNote_; }
 	/// \brief Index of the camera named \p id.
