@@ -753,6 +753,69 @@ struct Estimate {
 	double halfWidth = 0;
 };
 
+/// The offset one event gives each of \p members after the first (the
+/// reference, whose event it is); \p fitted are their single-camera fits.
+Result<std::vector<Estimate>> eventOffsets(std::vector<Member> &members,
+                                           const std::vector<const FittedEvent *> &fitted,
+                                           const VisualSyncOptions &options)
+{
+	std::vector<Estimate> offsets;
+	const VisualEvent &r = fitted[0]->event;
+	if (!isPulse(r)) {
+		// A step has one edge: each camera's onset is its own.
+		for (std::size_t k = 1; k < members.size(); ++k) {
+			const VisualEvent &o = fitted[k]->event;
+			offsets.push_back(
+			        { r.onsetS - o.onsetS,
+			          (r.onsetMaxS - r.onsetMinS + o.onsetMaxS - o.onsetMinS) / 2 });
+		}
+		return offsets;
+	}
+	// The durations every camera allows; the shared one among them.
+	double lo = -kInf, hi = kInf, unit = kInf;
+	std::size_t loCamera = 0, hiCamera = 0;
+	for (std::size_t k = 0; k < members.size(); ++k) {
+		const VisualEvent &e = fitted[k]->event;
+		if (e.durationMinS > lo) {
+			lo = e.durationMinS;
+			loCamera = members[k].camera;
+		}
+		if (e.durationMaxS < hi) {
+			hi = e.durationMaxS;
+			hiCamera = members[k].camera;
+		}
+		unit = std::min(unit, members[k].fit.unit());
+	}
+	if (lo > hi + options.maxDisagreementS)
+		return makeError(ErrorCode::InvalidData,
+		                 "the events are inconsistent: camera 0's event at " +
+		                         ms(r.onsetS) + " lasts at least " + ms(lo) +
+		                         " in camera " + std::to_string(loCamera) +
+		                         " but at most " + ms(hi) + " in camera " +
+		                         std::to_string(hiCamera));
+	const double margin = unit * kDurationFraction;
+	const DurationChoice d = chooseDuration(
+	        members, std::max(unit * kOnsetStepFraction, std::min(lo, hi) - margin),
+	        std::max(lo, hi) + margin);
+	// Each camera's onset at that duration; how much the offset moves over
+	// the durations it is uncertain within adds to its uncertainty.
+	std::vector<OnsetChoice> at;
+	std::vector<double> atLo, atHi;
+	for (Member &m : members) {
+		at.push_back(chooseOnset(m, d.duration));
+		atLo.push_back(chooseOnset(m, d.uncertainLo).onset);
+		atHi.push_back(chooseOnset(m, d.uncertainHi).onset);
+	}
+	for (std::size_t k = 1; k < members.size(); ++k) {
+		const double offset = at[0].onset - at[k].onset;
+		const double swing = std::max(std::abs(atLo[0] - atLo[k] - offset),
+		                              std::abs(atHi[0] - atHi[k] - offset));
+		const double noise = (at[0].hi - at[0].lo + at[k].hi - at[k].lo) / 2;
+		offsets.push_back({ offset, noise + swing });
+	}
+	return offsets;
+}
+
 } // namespace
 
 Validation VisualEventOptions::validate() const
@@ -915,63 +978,12 @@ Result<std::vector<CameraOffset>> visualOffsets(const std::vector<BrightnessSeri
 				                 std::max(std::abs(f.event.amplitude), 1e-12) });
 				fitted.push_back(&f);
 			}
-		if (!isPulse(reference[j].event)) {
-			// A step has one edge: each camera's onset is its own.
-			const VisualEvent &r = reference[j].event;
-			for (std::size_t k = 1; k < members.size(); ++k) {
-				const VisualEvent &o = fitted[k]->event;
-				perEvent[members[k].camera].emplace_back(
-				        j, Estimate { r.onsetS - o.onsetS,
-				                      (r.onsetMaxS - r.onsetMinS + o.onsetMaxS -
-				                       o.onsetMinS) /
-				                              2 });
-			}
-			continue;
-		}
-		// The durations every camera allows; the shared one among them.
-		double lo = -kInf, hi = kInf, unit = kInf;
-		std::size_t loCamera = 0, hiCamera = 0;
-		for (std::size_t k = 0; k < members.size(); ++k) {
-			const VisualEvent &e = fitted[k]->event;
-			if (e.durationMinS > lo) {
-				lo = e.durationMinS;
-				loCamera = members[k].camera;
-			}
-			if (e.durationMaxS < hi) {
-				hi = e.durationMaxS;
-				hiCamera = members[k].camera;
-			}
-			unit = std::min(unit, members[k].fit.unit());
-		}
-		if (lo > hi + options.maxDisagreementS)
-			return makeError(
-			        ErrorCode::InvalidData,
-			        "visualOffsets: the events are inconsistent: camera 0's event "
-			        "at " + ms(reference[j].event.onsetS) +
-			                " lasts at least " + ms(lo) + " in camera " +
-			                std::to_string(loCamera) + " but at most " + ms(hi) +
-			                " in camera " + std::to_string(hiCamera));
-		const double margin = unit * kDurationFraction;
-		const DurationChoice d = chooseDuration(
-		        members, std::max(unit * kOnsetStepFraction, std::min(lo, hi) - margin),
-		        std::max(lo, hi) + margin);
-		// Each camera's onset at that duration; how much the offset moves
-		// over the durations it is uncertain within adds to its uncertainty.
-		std::vector<OnsetChoice> at;
-		std::vector<double> atLo, atHi;
-		for (Member &m : members) {
-			at.push_back(chooseOnset(m, d.duration));
-			atLo.push_back(chooseOnset(m, d.uncertainLo).onset);
-			atHi.push_back(chooseOnset(m, d.uncertainHi).onset);
-		}
-		for (std::size_t k = 1; k < members.size(); ++k) {
-			const double offset = at[0].onset - at[k].onset;
-			const double swing = std::max(std::abs(atLo[0] - atLo[k] - offset),
-			                              std::abs(atHi[0] - atHi[k] - offset));
-			const double noise = (at[0].hi - at[0].lo + at[k].hi - at[k].lo) / 2;
-			perEvent[members[k].camera].emplace_back(
-			        j, Estimate { offset, noise + swing });
-		}
+		auto event = eventOffsets(members, fitted, options);
+		if (!event)
+			return makeError(event.error().code,
+			                 "visualOffsets: " + event.error().message);
+		for (std::size_t k = 1; k < members.size(); ++k)
+			perEvent[members[k].camera].emplace_back(j, (*event)[k - 1]);
 	}
 
 	std::vector<CameraOffset> offsets(cameras.size());
