@@ -483,6 +483,8 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		if (auto track = cam.source->audio(); track && track->channels > 0) {
 			if (auto ok = writeWav(takeDir / t.id / "audio.wav", *track); !ok)
 				reason += "; " + ok.error().message;
+			else
+				t.audioStartNs = track->startNs;
 		}
 	}
 	if (anyLost && !reason.starts_with("free space") && !reason.starts_with("write failed"))

@@ -120,8 +120,19 @@ void applyCameraKeys(const std::string &file, const YAML::Node &node, CameraConf
 				fail(at(file, value), "options must be a mapping of key: value");
 			for (const auto &opt : value) {
 				const std::string name = opt.first.Scalar();
-				cam.options[name] = scalar<std::string>(
-				        file, opt.second, ("options." + name).c_str());
+				// A list (flash: [400, 1520]) reaches the backend as
+				// "400, 1520".
+				if (opt.second.IsSequence()) {
+					std::string joined;
+					for (const auto &item : opt.second)
+						joined += (joined.empty() ? "" : ", ") +
+						          scalar<std::string>(
+						                  file, item,
+						                  ("options." + name).c_str());
+					cam.options[name] = joined;
+				} else
+					cam.options[name] = scalar<std::string>(
+					        file, opt.second, ("options." + name).c_str());
 				cam.fieldWhere["options." + name] = at(file, opt.second);
 			}
 		}

@@ -132,6 +132,8 @@ Result<TakeAlignment> loadAlignment(const TakeReader &take, const fs::path &take
 				return makeError(ErrorCode::InvalidData,
 				                 path.string() + ": camera '" + id +
 				                         "': offset or confidence out of range");
+			if (entry.contains("position"))
+				target->position = entry.at("position").get<double>();
 			target->offsetS = offsetMs * 1e-3;
 			target->method = *method;
 			target->confidence = confidence;
@@ -146,11 +148,15 @@ Result<TakeAlignment> loadAlignment(const TakeReader &take, const fs::path &take
 Result<void> saveAlignment(const fs::path &takeDir, const TakeAlignment &alignment)
 {
 	json cameras = json::array();
-	for (const auto &c : alignment.cameras)
-		cameras.push_back(json { { "id", c.camera },
-		                         { "offset_ms", c.offsetS * 1e3 },
-		                         { "method", std::string(alignmentMethodName(c.method)) },
-		                         { "confidence", c.confidence } });
+	for (const auto &c : alignment.cameras) {
+		json entry { { "id", c.camera },
+			     { "offset_ms", c.offsetS * 1e3 },
+			     { "method", std::string(alignmentMethodName(c.method)) },
+			     { "confidence", c.confidence } };
+		if (c.position)
+			entry["position"] = *c.position;
+		cameras.push_back(entry);
+	}
 	const json j { { "format", "timeslice-alignment" },
 		       { "version", TakeAlignment::kVersion },
 		       { "clock",

@@ -291,6 +291,8 @@ Result<Lattice> Lattice::build(const TakeReader &take, const TakeAlignment &alig
 			                 takeName + ": the alignment has no offset for camera '" +
 			                         tc.id + "'");
 		cam.alignment = *a;
+		if (a->position && !cam.y)
+			cam.s = *a->position;
 		const std::int64_t first = cam.frames.front().deviceNs;
 		for (std::size_t k = 0; k < cam.frames.size(); ++k) {
 			const double t =

@@ -155,6 +155,8 @@ json cameraToJson(const TakeCamera &c)
 		j["position_given"] = false;
 	if (c.exposureUs > 0)
 		j["exposure_us"] = c.exposureUs;
+	if (c.audioStartNs != 0)
+		j["audio_start_ns"] = c.audioStartNs;
 	return j;
 }
 
@@ -190,6 +192,7 @@ TakeCamera cameraFromJson(const json &j)
 		c.positionY = j.at("position_y").get<double>();
 	c.positionGiven = j.value("position_given", true);
 	c.exposureUs = j.value("exposure_us", 0.0);
+	c.audioStartNs = j.value("audio_start_ns", std::int64_t { 0 });
 	c.frames = j.value("frames", std::uint64_t { 0 });
 	c.dropped = j.value("dropped", std::uint64_t { 0 });
 	c.sequenceGaps = j.value("sequence_gaps", std::uint64_t { 0 });

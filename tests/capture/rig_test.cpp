@@ -150,3 +150,13 @@ TEST(Rig, PositionsOnALineOnAnArcAndInAPlane)
 	expectError("version: 1\ncameras:\n  - { id: a, backend: virtual, position: [1, 2, 3] }\n",
 	            3, "position must be a number or [x, y]");
 }
+
+TEST(Rig, ListOptionsReachTheBackendAsCommaSeparatedText)
+{
+	auto rig =
+	        parseRig("version: 1\ncameras:\n  - { id: a, backend: virtual, options: { flash: "
+	                 "[400, 1520.5] } }\n",
+	                 "rig.yaml");
+	ASSERT_TRUE(rig) << rig.error().message;
+	EXPECT_EQ(rig->cameras[0].options.at("flash"), "400, 1520.5");
+}

@@ -16,6 +16,7 @@
 
 #include "test_support.h"
 #include "timeslice/core/alignment.h"
+#include "timeslice/core/lattice_fields.h"
 
 namespace fs = std::filesystem;
 using namespace timeslice::core;
@@ -391,4 +392,57 @@ TEST_F(LatticeTest, AlignmentFileRoundTripsAndOverridesTimestamps)
 	EXPECT_NE(bad.error().message.find("zz"), std::string::npos);
 	std::ofstream(alignmentPath(dir)) << "{ not json";
 	EXPECT_FALSE(loadAlignment(*take, dir));
+}
+
+TEST_F(LatticeTest, Regression_17_ThePresetIsPartOfTheFieldKey)
+{
+	// describeSolverOptions() does not name the preset, and the flow and
+	// hybrid presets share every listed option: their fields once shared
+	// keys, so a hybrid render took DIS fields from the cache.
+	const fs::path dir = writeTake(
+	        { { "a", 0, {}, frames(0, 0.04, 2) }, { "b", 1, {}, frames(0.01, 0.04, 2) } });
+	auto take = TakeReader::open(dir);
+	ASSERT_TRUE(take);
+	auto lattice = Lattice::build(*take, timestampAlignment(*take));
+	ASSERT_TRUE(lattice);
+	auto cache = FieldCache::open(dir / "fields");
+	ASSERT_TRUE(cache) << cache.error().message;
+	auto flow = LatticeFields::create(*take, *lattice, *cache,
+	                                  SolverOptions::forPreset(Preset::Flow));
+	auto hybrid = LatticeFields::create(*take, *lattice, *cache,
+	                                    SolverOptions::forPreset(Preset::Hybrid));
+	ASSERT_TRUE(flow && hybrid);
+	auto kf = flow->key(0, 2), kh = hybrid->key(0, 2);
+	ASSERT_TRUE(kf && kh);
+	EXPECT_NE(kf->hex, kh->hex);
+	// The key is of the pair, whichever way it is asked.
+	EXPECT_EQ(flow->key(2, 0)->hex, kf->hex);
+}
+
+TEST(LatticeShards, EveryPairInExactlyOneBalancedShard)
+{
+	std::vector<NodePair> pairs;
+	std::vector<double> costs;
+	for (std::size_t i = 0; i < 50; ++i) {
+		pairs.push_back({ i, i + 1 });
+		costs.push_back(1.0 + static_cast<double>(i % 7));
+	}
+	std::set<NodePair> seen;
+	double lightest = 1e9, heaviest = 0;
+	for (std::size_t shard = 0; shard < 4; ++shard) {
+		auto share = shardPairs(pairs, costs, shard, 4);
+		ASSERT_TRUE(share);
+		EXPECT_EQ(*share, *shardPairs(pairs, costs, shard, 4)); // Deterministic.
+		double load = 0;
+		for (const auto &p : *share) {
+			EXPECT_TRUE(seen.insert(p).second) << "pair in two shards";
+			load += costs[p.first];
+		}
+		lightest = std::min(lightest, load);
+		heaviest = std::max(heaviest, load);
+	}
+	EXPECT_EQ(seen.size(), pairs.size());
+	EXPECT_LE(heaviest - lightest, 7.0); // Within the largest single cost.
+	EXPECT_FALSE(shardPairs(pairs, costs, 4, 4));
+	EXPECT_FALSE(shardPairs(pairs, costs, 0, 0));
 }

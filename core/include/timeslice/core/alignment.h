@@ -26,6 +26,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -55,6 +56,10 @@ struct CameraAlignment {
 	AlignmentMethod method = AlignmentMethod::Timestamps;
 	/// How sure the method is, in [0, 1] (1 for timestamps and manual).
 	double confidence = 1;
+	/// The camera's place on a line or arc rig when the rig file did not
+	/// give one: estimated from image similarity or set by the user
+	/// (timeslice align --order); replaces the take's position.
+	std::optional<double> position;
 };
 
 /// \brief The alignment of every camera of a take (alignment.json, version 1).

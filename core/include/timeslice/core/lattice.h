@@ -54,7 +54,9 @@ struct LatticeOptions {
 struct LatticeCamera {
 	std::string id;
 	std::size_t takeIndex = 0; ///< Index in the take's manifest.
-	double s = 0; ///< Rig coordinate: position or angle in degrees; x in 2-D.
+	/// Rig coordinate: position or angle in degrees (or the alignment's
+	/// estimated place); x in 2-D.
+	double s = 0;
 	std::optional<double> y; ///< Second coordinate of a 2-D array.
 	CameraAlignment alignment;
 	std::vector<JournalRecord> frames; ///< The frames it holds, in order.

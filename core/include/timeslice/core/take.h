@@ -143,6 +143,9 @@ struct TakeCamera {
 	/// index in the rig file (the lattice may then estimate the order).
 	bool positionGiven = true;
 	double exposureUs = 0; ///< Exposure time set in the rig, microseconds; 0 = device default.
+	/// Where the first sample of <id>/audio.wav (if any) lies on the device
+	/// clock, relative to the camera's first frame, nanoseconds.
+	std::int64_t audioStartNs = 0;
 
 	// Statistics (rebuilt from the journal when a manifest is repaired).
 	std::uint64_t frames = 0; ///< Frames held in the frame store.
