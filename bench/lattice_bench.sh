@@ -20,7 +20,8 @@
 #     recorded frame;
 #  5. with the temple ring (TIMESLICE_DATA, default ../shared/data): imports
 #     its 47 views as stills placed by their angles and holds out each
-#     interior view (one instant: a 1-D lattice).
+#     interior view of its 31 views at latitude -82 degrees (one instant: a
+#     1-D lattice along the longitude).
 # Environment: FRAMES, HELD, PRESET (default hybrid), TIMESLICE_DATA,
 # SKIP_RING=1 to leave out step 5.
 set -euo pipefail
@@ -95,6 +96,12 @@ echo "| virtual 8-camera take | $(json "$work/eval.json" "len(d['views'])") | $(
 if [[ -z "${SKIP_RING:-}" && -f "$data/templering/templeR_ang.txt" ]]; then
 	"$ts" import --stills "$data/templering/templeR%04d.png" --angles "$data/templering/templeR_ang.txt" \
 		--out "$work/ring" >/dev/null 2>&1
-	"$ts" lattice eval "$work/ring" --preset "$preset" --frames 1 --jobs 2 --json -q >"$work/ring.json"
+	# The ring's views from the other hemisphere (latitude +82 degrees)
+	# share longitudes with the others: a second ring, left out here.
+	exclude=$(awk '$1 > 0 { sub(".png", "", $3); printf "--exclude %s ", $3 }' \
+		"$data/templering/templeR_ang.txt")
+	# shellcheck disable=SC2086
+	"$ts" lattice eval "$work/ring" $exclude --preset "$preset" --frames 1 --jobs 2 --json -q \
+		>"$work/ring.json"
 	echo "| temple ring, import --stills, each interior view | $(json "$work/ring.json" "len(d['views'])") | $(json "$work/ring.json" "'%.2f' % d['mean_lattice_db']") | $(json "$work/ring.json" "'%.2f' % d['mean_blend_db']") | $(json "$work/ring.json" "'%.2f' % d['mean_nearest_db']") |"
 fi

@@ -23,8 +23,19 @@ add_custom_command(
   COMMENT "Embedding GLSL shaders"
   VERBATIM)
 
+# The clip writers: image sequences through OpenImageIO; MP4, MOV and MKV
+# through FFmpeg, refused with a clear error in a build without it.
+set(TS_EFFECTS_PRIVATE_LIBS OpenGL::OpenGL OpenGL::EGL OpenImageIO::OpenImageIO)
+if(TS_HAVE_FFMPEG)
+  list(APPEND TS_EFFECTS_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
+endif()
 timeslice_add_library(timeslice_effects
   SRCS ${TS_EFFECTS_SRCS} ${embedded}
   PUBLIC_LINK_LIBS timeslice_core timeslice_opencv
-  PRIVATE_LINK_LIBS OpenGL::OpenGL OpenGL::EGL)
+  PRIVATE_LINK_LIBS ${TS_EFFECTS_PRIVATE_LIBS})
 target_compile_definitions(timeslice_effects PRIVATE GL_GLEXT_PROTOTYPES=1)
+if(TS_HAVE_FFMPEG)
+  target_compile_definitions(timeslice_effects PRIVATE TS_HAVE_FFMPEG=1)
+endif()
+message(STATUS "Clip writers (effects): image sequences; MP4, MOV, MKV: ${TS_HAVE_FFMPEG}")
+target_link_libraries(timeslice_effects PRIVATE nlohmann_json::nlohmann_json)

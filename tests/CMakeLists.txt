@@ -25,7 +25,7 @@ endforeach()
 
 # Mesa (llvmpipe) leaks a little at exit, which LeakSanitizer would report:
 # the suites that create GL contexts run without leak detection.
-set_property(TEST effects/gl_renderer app/cli app/view APPEND PROPERTY
+set_property(TEST effects/gl_renderer app/cli app/view app/lattice app/demo APPEND PROPERTY
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 
 # A shader file missing at build time stops the embedding step with its name.

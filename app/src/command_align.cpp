@@ -157,8 +157,11 @@ core::Result<std::vector<Found>> audioOffsets(const core::TakeReader &take,
 		auto track = core::decodeAudio(wav);
 		if (!track)
 			return std::unexpected(track.error());
-		// The sound's first sample on the camera's local clock.
-		track->startS = static_cast<double>(tc.audioStartNs) * 1e-9;
+		// The sound's first sample on the camera's local clock (device time
+		// from its first frame).
+		track->startS =
+		        static_cast<double>(tc.audioStartNs - take.frames(c).front().deviceNs) *
+		        1e-9;
 		tracks.push_back(std::move(*track));
 	}
 	std::vector<Found> found { Found { 0, 1 } };

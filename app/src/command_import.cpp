@@ -1058,8 +1058,11 @@ Result<void> decodeFiles(VideoPlan &plan, core::TakeWriter &writer, const fs::pa
 		if (cams[i]->records.empty())
 			return makeError(ErrorCode::InvalidData,
 			                 cams[i]->path + ": no frame decoded; nothing imported");
-		if (cams[i]->audioKept)
+		if (cams[i]->audioKept) {
 			plan.rig[i].audioStartNs = cams[i]->audioStartNs;
+			// Where time alignment finds it: on the frames' device clock.
+			plan.manifest.cameras[i].audioStartNs = cams[i]->audioStartNs;
+		}
 	}
 	return {};
 }

@@ -24,5 +24,12 @@ Command addOptionsCommand(CLI::App &app);
 Command addCamerasCommand(CLI::App &app);
 Command addRecordCommand(CLI::App &app);
 Command addTakeCommand(CLI::App &app);
+Command addImportCommand(CLI::App &app);
+Command addAlignCommand(CLI::App &app);
+Command addSolveCommand(CLI::App &app);
+Command addLatticeCommand(CLI::App &app);
+Command addShotCommand(CLI::App &app);
+Command addRenderCommand(CLI::App &app);
+Command addDemoCommand(CLI::App &app);
 
 } // namespace timeslice::app

@@ -29,6 +29,13 @@ int main(int argc, char **argv)
 	commands.push_back(timeslice::app::addCamerasCommand(app));
 	commands.push_back(timeslice::app::addRecordCommand(app));
 	commands.push_back(timeslice::app::addTakeCommand(app));
+	commands.push_back(timeslice::app::addImportCommand(app));
+	commands.push_back(timeslice::app::addAlignCommand(app));
+	commands.push_back(timeslice::app::addSolveCommand(app));
+	commands.push_back(timeslice::app::addLatticeCommand(app));
+	commands.push_back(timeslice::app::addShotCommand(app));
+	commands.push_back(timeslice::app::addRenderCommand(app));
+	commands.push_back(timeslice::app::addDemoCommand(app));
 
 	try {
 		app.parse(argc, argv);

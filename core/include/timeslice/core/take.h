@@ -144,7 +144,7 @@ struct TakeCamera {
 	bool positionGiven = true;
 	double exposureUs = 0; ///< Exposure time set in the rig, microseconds; 0 = device default.
 	/// Where the first sample of <id>/audio.wav (if any) lies on the device
-	/// clock, relative to the camera's first frame, nanoseconds.
+	/// clock (the clock of JournalRecord::deviceNs), nanoseconds.
 	std::int64_t audioStartNs = 0;
 
 	// Statistics (rebuilt from the journal when a manifest is repaired).
