@@ -13,9 +13,9 @@
 // its host timestamp is the same value: the frames never reached this host
 // live, so there is no arrival time to record, and a reader that aligns
 // cameras on host time then sees each file's own clock. The file's sound is
-// kept as <id>/audio.wav, written as the recorder writes a file camera's;
-// the WAV cannot say when its first sample was, so the rig snapshot records
-// it (options: audio_start_ns, on the frames' clock).
+// kept as <id>/audio.wav, written as the recorder writes a file camera's,
+// and where its first sample lies on the frames' clock goes into the
+// manifest (TakeCamera::audioStartNs: the WAV cannot say).
 //
 // Still images (a numbered sequence, one camera each, one instant) become
 // one frame per camera at timestamp 0, placed by their index or by an angles
@@ -448,8 +448,6 @@ struct RigEntry {
 	int width = 0, height = 0;
 	double rate = 0;
 	std::optional<double> position, angleDeg, latitudeDeg;
-	/// Where the kept sound (audio.wav) starts on the frames' clock, in ns.
-	std::optional<std::int64_t> audioStartNs;
 };
 
 /// A small rig file describing the imported cameras (the take's rig snapshot).
@@ -474,9 +472,6 @@ std::string rigSnapshot(const std::string &name, const std::string &codec, std::
 		std::vector<std::string> options;
 		if (c.latitudeDeg)
 			options.push_back("latitude_deg: \"" + number(*c.latitudeDeg) + "\"");
-		if (c.audioStartNs)
-			options.push_back("audio_start_ns: \"" + std::to_string(*c.audioStartNs) +
-			                  "\"");
 		if (!options.empty())
 			y += ", options: { " + join(options) + " }";
 		y += " }\n";
@@ -520,7 +515,7 @@ void addCamera(core::TakeManifest &manifest, std::vector<RigEntry> &rig, const s
 	c.positionGiven = place.given;
 	manifest.cameras.push_back(c);
 	// A rig file camera without a position sits at its index.
-	RigEntry entry { id, device, size.width, size.height, rate, {}, {}, {}, {} };
+	RigEntry entry { id, device, size.width, size.height, rate, {}, {}, {} };
 	if (place.isAngle)
 		entry.angleDeg = place.position;
 	else if (place.given)
@@ -917,7 +912,6 @@ std::string progressLine(const std::vector<std::unique_ptr<VideoCamera>> &cams,
 struct VideoPlan {
 	std::vector<std::unique_ptr<VideoCamera>> cams;
 	core::TakeManifest manifest;
-	std::vector<RigEntry> rig;
 };
 
 Result<VideoPlan> planFiles(const ImportArgs &args, const fs::path &take, core::PixelFormat format)
@@ -959,6 +953,7 @@ Result<VideoPlan> planFiles(const ImportArgs &args, const fs::path &take, core::
 		plan.cams.push_back(std::move(cam));
 	}
 	plan.manifest = baseManifest(take, args.codec);
+	std::vector<RigEntry> rig;
 	std::set<std::string> used;
 	for (std::size_t i = 0; i < n; ++i) {
 		VideoCamera &cam = *plan.cams[i];
@@ -968,7 +963,7 @@ Result<VideoPlan> planFiles(const ImportArgs &args, const fs::path &take, core::
 		else if (!args.positions.empty())
 			place = { args.positions[i], true, false, {} };
 		const cv::Size size(cam.probe.width, cam.probe.height);
-		addCamera(plan.manifest, plan.rig,
+		addCamera(plan.manifest, rig,
 		          args.ids.empty() ? plainUniqueId(cam.path, i, used) : args.ids[i],
 		          cam.path, format, size, cam.probe.rate, place);
 		// The file backend decodes; unpaced, it delivers as fast as it
@@ -987,9 +982,8 @@ Result<VideoPlan> planFiles(const ImportArgs &args, const fs::path &take, core::
 			return std::unexpected(source.error());
 		cam.source = std::move(*source);
 	}
-	plan.manifest.rigSnapshot =
-	        rigSnapshot(plan.manifest.name, args.codec, core::pixelFormatName(format), plan.rig,
-	                    "video files");
+	plan.manifest.rigSnapshot = rigSnapshot(plan.manifest.name, args.codec,
+	                                        core::pixelFormatName(format), rig, "video files");
 	return plan;
 }
 
@@ -1058,11 +1052,9 @@ Result<void> decodeFiles(VideoPlan &plan, core::TakeWriter &writer, const fs::pa
 		if (cams[i]->records.empty())
 			return makeError(ErrorCode::InvalidData,
 			                 cams[i]->path + ": no frame decoded; nothing imported");
-		if (cams[i]->audioKept) {
-			plan.rig[i].audioStartNs = cams[i]->audioStartNs;
-			// Where time alignment finds it: on the frames' device clock.
+		// Where time alignment finds it: on the frames' device clock.
+		if (cams[i]->audioKept)
 			plan.manifest.cameras[i].audioStartNs = cams[i]->audioStartNs;
-		}
 	}
 	return {};
 }
@@ -1085,10 +1077,6 @@ int runFiles(const ImportArgs &args)
 		return fail(writer.error());
 	if (auto ok = decodeFiles(*plan, **writer, partial.dir(), args); !ok)
 		return fail(ok.error());
-	// audio.wav does not say when its first sample was; the snapshot does.
-	plan->manifest.rigSnapshot =
-	        rigSnapshot(plan->manifest.name, args.codec, core::pixelFormatName(*format),
-	                    plan->rig, "video files");
 	std::vector<std::vector<core::JournalRecord>> records;
 	std::vector<std::string> notes;
 	for (auto &cam : plan->cams) {

@@ -342,17 +342,14 @@ TEST_F(Import, ClipsBecomeATakeFrameForFrame)
 	const std::vector<char> sound32 = readBytes(path("centre.f32"));
 	ASSERT_EQ(sound32.size(), dataBytes);
 	EXPECT_TRUE(std::equal(sound32.begin(), sound32.end(), wav.begin() + 44));
-	// Where the WAV starts on the frames' clock is in the rig snapshot, for
-	// the one camera with sound.
+	// Where the WAV starts on the frames' clock (the MPEG-TS audio stream's
+	// start, not the video's) is in the manifest, for alignment to find.
 	const std::int64_t audioStart = streamStartNs(centre, "a:0");
 	EXPECT_GT(audioStart, 1'000'000'000);
-	EXPECT_NE(m.rigSnapshot.find("id: \"centre\""), std::string::npos);
-	const std::size_t entry = m.rigSnapshot.find("id: \"centre\"");
-	EXPECT_EQ(m.rigSnapshot.find("audio_start_ns: \"" + std::to_string(audioStart) + "\""),
-	          m.rigSnapshot.find("audio_start_ns", entry))
-	        << m.rigSnapshot;
-	EXPECT_EQ(m.rigSnapshot.find("audio_start_ns"), m.rigSnapshot.rfind("audio_start_ns"))
-	        << m.rigSnapshot;
+	EXPECT_NE(audioStart, take->frames(1).front().deviceNs);
+	EXPECT_EQ(m.cameras[1].audioStartNs, audioStart);
+	EXPECT_EQ(m.cameras[0].audioStartNs, 0);
+	EXPECT_EQ(m.cameras[2].audioStartNs, 0);
 
 	// take info reads it.
 	const ShellRun info = runTimeslice("take info " + quoted(takeDir));
