@@ -72,7 +72,12 @@ TakeAlignment timestampAlignment(const TakeReader &take)
 	for (std::size_t c = 0; c < cameras.size(); ++c) {
 		for (const auto &r : take.journal(c))
 			if (r.kind == JournalKind::Frame) {
-				first[c] = alignmentTimestampNs(cameras[c], r);
+				// Imported files each count time on a clock of their own,
+				// which says nothing about the others': every one starts at
+				// 0 until audio or visual alignment relates them.
+				first[c] = cameras[c].backend == "import"
+				                   ? 0
+				                   : alignmentTimestampNs(cameras[c], r);
 				has[c] = true;
 				break;
 			}

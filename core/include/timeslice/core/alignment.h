@@ -18,7 +18,8 @@
 // device clock for backends whose device timestamps are on one clock for
 // every camera of a rig (virtual: the scene's clock; v4l2 and libcamera:
 // the kernel's CLOCK_MONOTONIC), the host's arrival times otherwise (aravis:
-// each camera has its own clock; file and import: each file starts its own).
+// each camera has its own clock; a recorded file camera's host times). An
+// imported take has no shared clock at all: its cameras all start at 0.
 // Audio and visual alignment replace the offsets with ones measured from
 // the footage; a user sets one by hand. The recorded timestamps are never
 // changed: the alignment is a file of its own in the take folder,
