@@ -347,13 +347,15 @@ int runRender(const RenderArgs &args)
 
 /// A contact sheet: every \p step-th frame, and the shot's path over the
 /// lattice's nodes (s across, t down).
-int runPreview(const fs::path &shotPath, const fs::path &output, int columns, bool quiet)
+int runPreview(const fs::path &shotPath, const fs::path &output, int columns,
+               const std::string &preset, bool quiet)
 {
 	auto shot = effects::loadShot(shotPath);
 	if (!shot)
 		return fail(shot.error());
 	LatticeArgs la;
 	la.take = shot->take.path;
+	la.preset = preset;
 	auto tl = openTakeLattice(la);
 	if (!tl)
 		return fail(shotPath.string() + ": " + tl.error().message);
@@ -517,10 +519,15 @@ Command addShotCommand(CLI::App &app)
 	preview->add_option("--columns", *previewColumns, "Frames per row (3 rows)")
 	        ->check(CLI::Range(1, 16))
 	        ->capture_default_str();
+	auto previewPreset = std::make_shared<std::string>(core::presetName(core::kDefaultPreset));
+	preview->add_option("--preset", *previewPreset,
+	                    "Correspondence solver preset of the fields (as for render)")
+	        ->check(CLI::IsMember({ "perceptual", "hybrid", "flow" }))
+	        ->capture_default_str();
 	return { cmd, [=] {
 		        if (preview->parsed())
 			        return runPreview(*previewShot, *previewOut, *previewColumns,
-			                          false);
+			                          *previewPreset, false);
 		        for (const auto &[p, name] : presetCmds)
 			        if (p->parsed())
 				        return runShotNew(name, *args);
@@ -657,7 +664,8 @@ Command addDemoCommand(CLI::App &app)
 		        const fs::path sheet = *out / "frozen_moment_sheet.png";
 		        if (std::system((self + " shot preview " +
 		                         quoted((*out / "frozen_moment.json").string()) + " -o " +
-		                         quoted(sheet.string()) + " > /dev/null 2>&1")
+		                         quoted(sheet.string()) + " --preset " + *preset +
+		                         " > /dev/null 2>&1")
 		                                .c_str()) != 0)
 			        return fail("demo: contact sheet failed");
 		        std::printf("demo: take %s\n", take.c_str());
