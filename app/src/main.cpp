@@ -11,13 +11,20 @@
 
 int main(int argc, char **argv)
 {
-	CLI::App app { "Timeslice: perception-based image interpolation (Stich, Linz, Wallraven, "
-		       "Magnor).\nSolves dense perceptual correspondence fields between images and "
-		       "renders in-between frames.\n\nExamples:\n"
-		       "  timeslice field a.png b.png -o a_to_b.flo --visualize a_to_b.png\n"
-		       "  timeslice interpolate a.png b.png --t 0.5 -o middle.png\n"
-		       "  timeslice interpolate a.png b.png --frames 7 -o inbetweens/\n"
-		       "  timeslice eval ../shared/data --sets middlebury-other,templering-1" };
+	CLI::App app {
+		"Timeslice: perception-based image interpolation (Stich, Linz, Wallraven, "
+		"Magnor).\nTurns takes of unsynchronized cameras into frozen moments, slow motion, "
+		"time ramps and exposures; solves dense perceptual correspondence fields between "
+		"images and renders in-between frames.\n\nExamples:\n"
+		"  timeslice demo\n"
+		"  timeslice align takes/t1 --method visual && timeslice solve takes/t1 --jobs 2\n"
+		"  timeslice shot new frozen_moment takes/t1 -o frozen.json\n"
+		"  timeslice render frozen.json -o frozen.mp4\n"
+		"  timeslice field a.png b.png -o a_to_b.flo --visualize a_to_b.png\n"
+		"  timeslice interpolate a.png b.png --t 0.5 -o middle.png\n"
+		"  timeslice interpolate a.png b.png --frames 7 -o inbetweens/\n"
+		"  timeslice eval ../shared/data --sets middlebury-other,templering-1"
+	};
 	app.require_subcommand(1);
 	app.set_version_flag("--version", "timeslice 0.1.0");
 
