@@ -3,12 +3,15 @@
 #include "timeslice/core/field_cache.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <bit>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <condition_variable>
+#include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <exception>
@@ -322,10 +325,48 @@ std::string hostForFileName()
 	return host;
 }
 
+// Eight hex digits naming this boot and pid namespace, so that a
+// temporary file's pid can be judged by a later process on the same machine.
+const std::string &machineTag()
+{
+	static const std::string tag = [] {
+		const std::string text = identity().boot + "/" + identity().pidNamespace;
+		const auto h = static_cast<std::uint32_t>(XXH3_64bits(text.data(), text.size()));
+		std::array<char, 9> hex {};
+		std::snprintf(hex.data(), hex.size(), "%08x", h);
+		return std::string(hex.data());
+	}();
+	return tag;
+}
+
 std::string temporarySuffix()
 {
-	return ".tmp-" + hostForFileName() + "-" + std::to_string(::getpid()) + "-" +
-	       std::to_string(gTemporaryCounter.fetch_add(1, std::memory_order_relaxed));
+	return internal::temporarySuffixOf(
+	        ::getpid(), gTemporaryCounter.fetch_add(1, std::memory_order_relaxed));
+}
+
+/// Whether the temporary file \p name was written by a process of this
+/// machine that no longer runs (its pid is gone). False for any name this
+/// process did not write in temporarySuffix()'s form, and for our own pid.
+bool writerIsGone(const std::string &name)
+{
+	const std::size_t at = name.rfind(".tmp-");
+	if (at == std::string::npos)
+		return false;
+	const std::string prefix =
+	        ".tmp-" + hostForFileName() + "-" + machineTag() + "-";
+	if (name.compare(at, prefix.size(), prefix) != 0)
+		return false;
+	const std::string rest = name.substr(at + prefix.size());
+	const std::size_t dash = rest.find('-');
+	if (dash == 0 || dash == std::string::npos || dash > 9 ||
+	    !std::all_of(rest.begin(), rest.begin() + static_cast<std::ptrdiff_t>(dash),
+	                 [](char c) { return c >= '0' && c <= '9'; }))
+		return false;
+	const long pid = std::stol(rest.substr(0, dash));
+	if (pid <= 0 || pid == ::getpid())
+		return false;
+	return ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
 }
 
 std::string utcNow()
@@ -427,6 +468,12 @@ bool isStale(const LeaseInfo &lease, std::chrono::milliseconds timeout)
 // ------------------------------------------------------- internal state
 
 namespace internal {
+
+std::string temporarySuffixOf(long pid, unsigned long serial)
+{
+	return ".tmp-" + hostForFileName() + "-" + machineTag() + "-" + std::to_string(pid) +
+	       "-" + std::to_string(serial);
+}
 
 /// One held lease: its file, kept open so that the heartbeat renews the
 /// very file this lease created even if it has been moved.
@@ -1202,7 +1249,9 @@ Result<std::size_t> FieldCache::sweepTemporaries()
 			struct stat st = {};
 			if (::lstat(file.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
 				continue;
-			if (now - sinceEpoch(st.st_mtim) > maxAge && ::unlink(file.c_str()) == 0)
+			const bool orphan = writerIsGone(file.filename().string()) ||
+			                    now - sinceEpoch(st.st_mtim) > maxAge;
+			if (orphan && ::unlink(file.c_str()) == 0)
 				++removed;
 		}
 	}

@@ -181,7 +181,7 @@ TEST_F(LatticeCli, KilledSolveResumesWithTheMissingPairsOnly)
 	EXPECT_EQ(j["corrupt"], 0);
 	// The same cache, byte for byte, as the uninterrupted solve.
 	EXPECT_EQ(cacheFiles(take / "fields"), cacheFiles(reference / "fields"));
-	EXPECT_TRUE(leftovers(take / "fields").empty());
+	EXPECT_EQ(leftovers(take / "fields"), std::vector<std::string> {});
 	const ShellRun status2 = run("solve " + take.string() + " --preset flow --status");
 	EXPECT_NE(status2.output.find(std::to_string(pairs) + " done, 0 running, 0 missing"),
 	          std::string::npos)
@@ -218,7 +218,7 @@ TEST_F(LatticeCli, TwoSolvesAtOnceShareTheWork)
 	EXPECT_EQ(results[0]["solved"].get<std::size_t>() + results[1]["solved"].get<std::size_t>(),
 	          pairs);
 	EXPECT_EQ(cacheFiles(take / "fields").size(), pairs);
-	EXPECT_TRUE(leftovers(take / "fields").empty());
+	EXPECT_EQ(leftovers(take / "fields"), std::vector<std::string> {});
 	// Every entry is whole: a render of every node pair loads with --no-solve.
 	const ShellRun again = run("solve " + take.string() + " --preset flow --json -q", true);
 	EXPECT_EQ(parse(again)["cached"], pairs);

@@ -824,7 +824,10 @@ TEST_F(FieldCacheTest, WriterKilledMidStoreLeavesOnlyWholeEntries)
 	std::map<std::string, int> indexOf;
 	for (int i = 0; i < 300; ++i)
 		indexOf[keyOf(i).hex] = i;
-	auto cache = FieldCache::open(dir);
+	// Opened without the sweep, to see what the kills left.
+	FieldCacheOptions noSweep;
+	noSweep.sweepOnOpen = false;
+	auto cache = FieldCache::open(dir, noSweep);
 	ASSERT_TRUE(cache);
 	std::size_t entries = 0;
 	for (const fs::path &file : filesUnder(dir)) {
@@ -854,12 +857,11 @@ TEST_F(FieldCacheTest, WriterKilledMidStoreLeavesOnlyWholeEntries)
 	        "file was seen, %zu temporaries left\n",
 	        entries, killedWhileWriting, temporaries);
 
-	// Whatever temporaries were left, an old one is swept (the age is set
-	// back rather than waited for).
-	for (const fs::path &file : filesUnder(dir))
-		if (file.filename().string().find(".tmp") != std::string::npos)
-			ageFile(file, 2h);
-	ASSERT_TRUE(cache->sweepTemporaries());
+	// The writers were processes of this machine and are gone: their
+	// temporaries are swept at once, however fresh.
+	auto removed = cache->sweepTemporaries();
+	ASSERT_TRUE(removed) << removed.error().message;
+	EXPECT_EQ(*removed, temporaries);
 	for (const fs::path &file : filesUnder(dir))
 		EXPECT_EQ(file.extension(), ".exr") << file;
 }
@@ -890,6 +892,40 @@ TEST_F(FieldCacheTest, SweepRemovesOnlyOldTemporaries)
 	ageFile(freshTemp, 2h);
 	ASSERT_TRUE(FieldCache::open(dir_ / "cache"));
 	EXPECT_FALSE(fs::exists(freshTemp));
+}
+
+TEST_F(FieldCacheTest, SweepRemovesAtOnceWhatAGoneProcessOfThisMachineLeft)
+{
+	FieldCache cache = openCache();
+	const FieldKey key = keyOf(12);
+	ASSERT_TRUE(cache.store(key, pairOf(12)));
+	const fs::path folder = cache.entryPath(key).parent_path();
+
+	const pid_t child = ::fork();
+	ASSERT_GE(child, 0);
+	if (child == 0)
+		_exit(0);
+	int status = 0;
+	ASSERT_EQ(::waitpid(child, &status, 0), child);
+
+	// Fresh files all: the dead child's goes, the live writers' stay, and
+	// so does one from another machine (its pid means nothing here).
+	const fs::path dead = folder / (key.hex + ".exr" + internal::temporarySuffixOf(child, 0));
+	const fs::path mine = folder / (key.hex + ".exr" + internal::temporarySuffixOf(::getpid(), 1));
+	const fs::path parent =
+	        folder / (key.hex + ".exr" + internal::temporarySuffixOf(::getppid(), 2));
+	const fs::path foreign = folder / (key.hex + ".exr.tmp-elsewhere-0badc0de-" +
+	                                   std::to_string(child) + "-3");
+	for (const fs::path &p : { dead, mine, parent, foreign })
+		writeText(p, "partial");
+	auto removed = cache.sweepTemporaries();
+	ASSERT_TRUE(removed) << removed.error().message;
+	EXPECT_EQ(*removed, 1u);
+	EXPECT_FALSE(fs::exists(dead));
+	EXPECT_TRUE(fs::exists(mine));
+	EXPECT_TRUE(fs::exists(parent));
+	EXPECT_TRUE(fs::exists(foreign));
+	EXPECT_TRUE(cache.load(key));
 }
 
 // ---------------------------------------------------------------- leases

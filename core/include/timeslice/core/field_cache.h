@@ -65,6 +65,11 @@ namespace timeslice::core {
 namespace internal {
 class FieldCacheState;
 struct LeaseRecord;
+
+/// The suffix a temporary file written by process \p pid of this machine
+/// carries (".tmp-HOST-TAG-PID-N"), from which sweepTemporaries() judges
+/// whether its writer is gone. Exposed for tests.
+std::string temporarySuffixOf(long pid, unsigned long serial);
 } // namespace internal
 
 /// \brief XXH3-128 digest of one image: its dimensions, its OpenCV type
@@ -130,7 +135,8 @@ struct FieldCacheOptions {
 	/// How often a held lease's mtime is renewed; at most half the timeout.
 	std::chrono::milliseconds heartbeatInterval { 5000 };
 	/// Temporary files (names containing ".tmp") older than this are left
-	/// over by a killed process and removed by sweepTemporaries(). Writing
+	/// over by a killed process and removed by sweepTemporaries(), even
+	/// where their writer cannot be judged (another machine). Writing
 	/// one field takes well under a second, so an hour is generous even
 	/// on a slow shared filesystem.
 	std::chrono::milliseconds temporaryMaxAge { 3600000 };
@@ -284,9 +290,11 @@ public:
 	/// \retval ErrorCode::IoError The lease file cannot be created or read.
 	Result<std::optional<FieldLease>> tryLease(const FieldKey &key, std::string owner);
 
-	/// \brief Removes temporary files ("*.tmp*" in the entry folders) older
-	/// than FieldCacheOptions::temporaryMaxAge: what a killed writer or lease
-	/// breaker left behind. Younger ones may belong to a live writer.
+	/// \brief Removes temporary files ("*.tmp*" in the entry folders) that a
+	/// killed writer or lease breaker left behind: at once where the writer
+	/// was a process of this machine that is gone (its name says which), and
+	/// otherwise once older than FieldCacheOptions::temporaryMaxAge, since a
+	/// younger one may belong to a live writer on another machine.
 	/// \return How many files were removed.
 	/// \retval ErrorCode::IoError The folder cannot be listed.
 	Result<std::size_t> sweepTemporaries();
