@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -87,4 +88,46 @@ TEST_F(View, BadInputIsNamed)
 	run = view(a_ + " " + (dir_ / "missing.png").string() + " --sweep 2");
 	EXPECT_NE(run.exitCode, 0);
 	EXPECT_NE(run.output.find("missing.png"), std::string::npos) << run.output;
+}
+
+// A take's lattice: the sweep along the rig at one time ends on the last
+// camera, where the view is the one `timeslice lattice render` gives there.
+TEST_F(View, TakeSweepEndsOnTheLatticeViewOfTheLastCamera)
+{
+	const fs::path rig = dir_ / "rig.yaml";
+	std::ofstream(rig) << "version: 1\nname: view-test\nrecording: { min_free_mb: 16 }\n"
+	                      "defaults: { backend: virtual, format: bgr8, size: [128, 72], "
+	                      "rate: 25, options: { seed: 11, objects: 3, step_deg: 4, paced: "
+	                      "false } }\ncameras:\n"
+	                      "  - { id: cam0, position: 0, options: { start_offset_ms: 0 } }\n"
+	                      "  - { id: cam1, position: 1, options: { start_offset_ms: 17 } }\n"
+	                      "  - { id: cam2, position: 2, options: { start_offset_ms: 9 } }\n";
+	const std::string timeslice = timeslice::test::builtProgram().string();
+	const ShellRun recorded =
+	        runShell(timeslice + " record " + rig.string() +
+	                 " --duration 30 --max-frames 5 --out " + dir_.string() + " --take t");
+	ASSERT_EQ(recorded.exitCode, 0) << recorded.output;
+	const fs::path take = dir_ / "t";
+	const std::string shot = (dir_ / "sweep.png").string();
+	const ShellRun run = view(take.string() +
+	                          " --time 0.09 --preset flow --renderer cpu "
+	                          "--sweep 5 --screenshot " +
+	                          shot);
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	EXPECT_NE(run.output.find("5 frames drawn"), std::string::npos) << run.output;
+	EXPECT_NE(run.output.find("3 cameras"), std::string::npos) << run.output;
+	const std::string reference = (dir_ / "reference.png").string();
+	const ShellRun rendered =
+	        runShell(timeslice + " lattice render " + take.string() +
+	                 " --s 2 --t 0.09 --preset flow --renderer cpu -q -o " + reference);
+	ASSERT_EQ(rendered.exitCode, 0) << rendered.output;
+	const cv::Mat last = cv::imread(shot), expected = cv::imread(reference);
+	ASSERT_FALSE(last.empty());
+	ASSERT_FALSE(expected.empty());
+	EXPECT_EQ(cv::norm(last, expected, cv::NORM_INF), 0.0);
+
+	// A camera the take lacks is named.
+	const ShellRun excluded = view(take.string() + " --exclude cam9 --sweep 2");
+	EXPECT_NE(excluded.exitCode, 0);
+	EXPECT_NE(excluded.output.find("cam9"), std::string::npos) << excluded.output;
 }
