@@ -27,6 +27,7 @@ if(TS_ENABLE_VIEWER AND glfw3_FOUND)
   message(STATUS "timeslice-view: enabled (GLFW ${glfw3_VERSION})")
   timeslice_add_executable(timeslice-view
     SRCS ${CMAKE_CURRENT_SOURCE_DIR}/src/view_main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/cli_common.cpp
+         ${CMAKE_CURRENT_SOURCE_DIR}/src/take_lattice.cpp
     LINK_LIBS timeslice_core timeslice_effects CLI11::CLI11 Threads::Threads glfw OpenGL::OpenGL)
   target_include_directories(timeslice-view PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_compile_definitions(timeslice-view PRIVATE GL_GLEXT_PROTOTYPES=1 GLFW_INCLUDE_NONE)
