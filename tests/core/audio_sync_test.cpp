@@ -8,6 +8,7 @@
 // estimator recovers fractional delays built in closed form.
 #include "timeslice/core/audio_sync.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <complex>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <unistd.h>
 
@@ -145,11 +147,19 @@ protected:
 		std::string mix;
 		for (std::size_t i = 0; i < placed.size(); ++i) {
 			inputs += " -i '" + (sounds / placed[i].first).string() + "'";
-			graph += "[" + std::to_string(i) +
-			         "]aresample=48000,aformat=channel_layouts=stereo,adelay=delays=" +
-			         std::to_string(placed[i].second) + "S:all=1[a" +
-			         std::to_string(i) + "];";
-			mix += "[a" + std::to_string(i) + "]";
+			// Appended piece by piece: GCC 12 reports a false -Wrestrict
+			// for "[" + string.
+			const std::string n = std::to_string(i);
+			graph += '[';
+			graph += n;
+			graph += "]aresample=48000,aformat=channel_layouts=stereo,adelay=delays=";
+			graph += std::to_string(placed[i].second);
+			graph += "S:all=1[a";
+			graph += n;
+			graph += "];";
+			mix += "[a";
+			mix += n;
+			mix += ']';
 		}
 		graph += "[5]aformat=channel_layouts=stereo[room];" + mix +
 		         "[room]amix=inputs=6:normalize=0:duration=longest,atrim=end_sample=220800";
@@ -580,3 +590,41 @@ TEST(AudioSync, TheResultDoesNotDependOnThreadCount)
 }
 
 } // namespace
+
+// The same clips as camcorder files of one take: `timeslice import` keeps
+// each file's sound on its own clock, and `timeslice align --method audio`
+// places the cameras on the common clock by it.
+TEST_F(AudioSyncFiles, AnImportedTakeIsAlignedByItsSound)
+{
+	const fs::path bin = timeslice::test::builtProgram();
+	if (!fs::exists(bin))
+		GTEST_SKIP() << "the timeslice program is not built (" << bin << ")";
+	const fs::path take = dir_ / "imported";
+	fs::remove_all(take);
+	std::string files;
+	for (const ClipSpec &clip : kClips)
+		files += " '" + (dir_ / clip.name).string() + "'";
+	const auto imported = timeslice::test::runShell(bin.string() + " import" + files +
+	                                                " --out '" + take.string() + "'");
+	ASSERT_EQ(imported.exitCode, 0) << imported.output;
+	const auto aligned = timeslice::test::runShell(
+	        bin.string() + " align '" + take.string() + "' --method audio --json", true);
+	ASSERT_EQ(aligned.exitCode, 0) << aligned.output;
+	const nlohmann::json j = nlohmann::json::parse(aligned.output);
+	ASSERT_EQ(j["cameras"].size(), kClips.size()) << aligned.output;
+	for (const auto &cam : j["cameras"]) {
+		const std::string id = cam["id"];
+		const auto clip =
+		        std::find_if(kClips.begin(), kClips.end(), [&](const ClipSpec &c) {
+			        return fs::path(c.name).stem() == id;
+		        });
+		ASSERT_NE(clip, kClips.end()) << id;
+		// A camera that started later sits later on the common clock, which
+		// starts with the earliest (cam0).
+		const double truthMs = 1e3 * clip->startSample / kSourceRate;
+		EXPECT_EQ(cam["method"], "audio") << id;
+		EXPECT_NEAR(cam["offset_ms"].get<double>(), truthMs, 1.0) << id;
+		std::cout << "[          ] " << id << ": offset " << cam["offset_ms"]
+		          << " ms, truth " << truthMs << " ms\n";
+	}
+}
