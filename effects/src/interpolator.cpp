@@ -83,6 +83,11 @@ RendererKind Interpolator::kind() const
 	return impl_->kind;
 }
 
+const GlTimings *Interpolator::glTimings() const
+{
+	return impl_->gl ? &impl_->gl->timings() : nullptr;
+}
+
 std::string Interpolator::description() const
 {
 	if (impl_->gl)

@@ -55,6 +55,10 @@ public:
 
 	RendererKind kind() const;
 
+	/// \brief The GL renderer's timings of its last operations (upload,
+	/// readback); nullptr for the CPU renderer.
+	const GlTimings *glTimings() const;
+
 	/// \brief "CPU reference renderer" or the GL context's description.
 	std::string description() const;
 
