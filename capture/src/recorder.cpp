@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "timeslice/capture/recorder.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -118,12 +119,19 @@ struct CameraRun {
 	std::atomic<std::uint64_t> bytes { 0 };
 	std::atomic<std::size_t> depth { 0 };
 	std::atomic<bool> lost { false };
+	// First and latest frame's clocks, for the drift against the others.
+	std::atomic<std::int64_t> firstDeviceNs { 0 }, firstHostNs { 0 };
+	std::atomic<std::int64_t> lastDeviceNs { 0 }, lastHostNs { 0 };
+	std::atomic<bool> seen { false };
+
+	std::mutex previewMutex;
+	FramePtr preview; // guarded by previewMutex; the latest frame not yet shown
 
 	std::vector<JournalRecord> records; // writer thread only, until joined
 };
 
 void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int64_t durationNs,
-                 std::uint64_t maxFrames)
+                 std::uint64_t maxFrames, bool preview)
 {
 	std::uint64_t delivered = 0;
 	const char *why = "stopped";
@@ -171,6 +179,18 @@ void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int6
 			cam.depth.store(cam.queuedFrames);
 		}
 		cam.ready.notify_one();
+		if (!cam.seen.load()) {
+			cam.firstDeviceNs.store(frame->deviceNs);
+			cam.firstHostNs.store(frame->hostNs);
+			cam.seen.store(true);
+		}
+		cam.lastDeviceNs.store(frame->deviceNs);
+		cam.lastHostNs.store(frame->hostNs);
+		if (preview) {
+			// Only a pointer changes hands here; the preview thread does the rest.
+			const std::lock_guard lock(cam.previewMutex);
+			cam.preview = frame;
+		}
 		if (maxFrames > 0 && ++delivered >= maxFrames) {
 			why = "max frames";
 			break;
@@ -228,6 +248,14 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 		};
 		if (failed) {
 			journalDropped();
+			continue;
+		}
+		if (!cam.writer) { // monitor only: the frame is seen, not kept
+			cam.records.push_back(record);
+			if (item.frame) {
+				cam.frames.fetch_add(1);
+				cam.bytes.fetch_add(item.frame->data.size());
+			}
 			continue;
 		}
 		Result<void> ok;
@@ -301,6 +329,7 @@ core::TakeManifest initialManifest(const Rig &rig, const fs::path &takeDir,
 	m.storage = rig.recording.codec;
 	m.rigFile = rig.file.string();
 	m.rigSnapshot = rig.text;
+	m.slate = options.slate;
 	for (const auto &c : rig.cameras) {
 		core::TakeCamera t;
 		t.id = c.id;
@@ -319,6 +348,83 @@ core::TakeManifest initialManifest(const Rig &rig, const fs::path &takeDir,
 	return m;
 }
 
+/// Delivers the latest frame of each camera every \p interval until \p done.
+class PreviewThread
+{
+public:
+	PreviewThread(std::vector<std::unique_ptr<CameraRun>> &cams, const RecorderOptions &options)
+	{
+		if (!options.onPreview)
+			return;
+		const auto interval =
+		        std::max(options.previewInterval, std::chrono::milliseconds(1));
+		thread_ = std::jthread([this, &cams, &options, interval] {
+			for (;;) {
+				{
+					std::unique_lock lock(mutex_);
+					if (wake_.wait_for(lock, interval, [&] { return done_; }))
+						return;
+				}
+				for (std::size_t i = 0; i < cams.size(); ++i) {
+					FramePtr frame;
+					{
+						const std::lock_guard lock(cams[i]->previewMutex);
+						frame = std::move(cams[i]->preview);
+						cams[i]->preview = nullptr;
+					}
+					if (frame)
+						options.onPreview(i, frame);
+				}
+			}
+		});
+	}
+	PreviewThread(const PreviewThread &) = delete;
+	PreviewThread &operator=(const PreviewThread &) = delete;
+	~PreviewThread() { finish(); }
+	void finish()
+	{
+		{
+			const std::lock_guard lock(mutex_);
+			done_ = true;
+		}
+		wake_.notify_all();
+		if (thread_.joinable())
+			thread_.join();
+	}
+
+private:
+	std::mutex mutex_;
+	std::condition_variable wake_;
+	bool done_ = false;
+	std::jthread thread_;
+};
+
+/// Each camera's slip of arrival against its device clock, less the median.
+std::vector<double> driftsMs(const std::vector<std::unique_ptr<CameraRun>> &cams)
+{
+	std::vector<double> slip(cams.size(), 0.0);
+	std::vector<double> seen;
+	for (std::size_t i = 0; i < cams.size(); ++i) {
+		const CameraRun &c = *cams[i];
+		if (!c.seen.load())
+			continue;
+		slip[i] = static_cast<double>((c.lastHostNs.load() - c.firstHostNs.load()) -
+		                              (c.lastDeviceNs.load() - c.firstDeviceNs.load())) /
+		          1e6;
+		seen.push_back(slip[i]);
+	}
+	if (seen.empty())
+		return slip;
+	std::sort(seen.begin(), seen.end());
+	const double median = seen.size() % 2
+	                              ? seen[seen.size() / 2]
+	                              : (seen[seen.size() / 2 - 1] + seen[seen.size() / 2]) / 2;
+	for (std::size_t i = 0; i < cams.size(); ++i)
+		if (cams[i]->seen.load())
+			slip[i] -= median;
+	return slip;
+}
+
 } // namespace
 
 Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const RecorderOptions &options)
@@ -327,7 +433,8 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 	if (!valid.ok())
 		return core::makeError(ErrorCode::InvalidArgument, valid.message);
 	std::error_code ec;
-	if (fs::exists(takeDir, ec))
+	const bool monitor = options.monitorOnly;
+	if (!monitor && fs::exists(takeDir, ec))
 		return core::makeError(ErrorCode::InvalidArgument,
 		                       takeDir.string() +
 		                               ": exists already; a take is never overwritten");
@@ -354,18 +461,22 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 	while (!existing.empty() && !fs::exists(existing, ec))
 		existing = existing.parent_path();
 	if (const std::uint64_t free = freeBytesAt(existing.empty() ? fs::path(".") : existing);
-	    floor > 0 && free < floor)
+	    !monitor && floor > 0 && free < floor)
 		return core::makeError(ErrorCode::IoError,
 		                       "only " + megabytes(free) + " free on " + existing.string() +
 		                               ", below the floor of " + megabytes(floor) +
 		                               " (recording.min_free_mb); nothing recorded");
 
 	core::TakeManifest manifest = initialManifest(rig, takeDir, options);
-	auto writer = core::TakeWriter::create(takeDir, manifest);
-	if (!writer)
-		return std::unexpected(writer.error());
-	for (std::size_t i = 0; i < cams.size(); ++i)
-		cams[i]->writer = &(*writer)->camera(i);
+	std::unique_ptr<core::TakeWriter> writer;
+	if (!monitor) {
+		auto created = core::TakeWriter::create(takeDir, manifest);
+		if (!created)
+			return std::unexpected(created.error());
+		writer = std::move(*created);
+		for (std::size_t i = 0; i < cams.size(); ++i)
+			cams[i]->writer = &writer->camera(i);
+	}
 
 	// The take's clock starts before the first camera does: a camera that
 	// takes long to start (a network camera) loses its first frames, the
@@ -375,8 +486,10 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		if (auto ok = cams[i]->source->start(); !ok) {
 			for (std::size_t k = 0; k < i; ++k)
 				cams[k]->source->stop();
-			writer->reset();
-			fs::remove_all(takeDir, ec); // it holds no frame yet
+			if (writer) {
+				writer.reset();
+				fs::remove_all(takeDir, ec); // it holds no frame yet
+			}
 			return core::makeError(ErrorCode::IoError,
 			                       "camera '" + rig.cameras[i].id +
 			                               "' did not start: " + ok.error().message);
@@ -384,15 +497,20 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 
 	StopFlag stop;
 	const auto durationNs = static_cast<std::int64_t>(options.durationS * 1e9);
+	const bool preview = static_cast<bool>(options.onPreview);
+	const std::uint64_t writerFloor = monitor ? 0 : floor;
 	std::vector<std::jthread> threads;
 	for (auto &cam : cams) {
 		CameraRun *c = cam.get();
-		threads.emplace_back([c, &stop, startNs, durationNs, &options] {
-			captureLoop(*c, stop, startNs, durationNs, options.maxFramesPerCamera);
+		threads.emplace_back([c, &stop, startNs, durationNs, &options, preview] {
+			captureLoop(*c, stop, startNs, durationNs, options.maxFramesPerCamera,
+			            preview);
 		});
-		threads.emplace_back(
-		        [c, &stop, &takeDir, floor] { writerLoop(*c, stop, takeDir, floor); });
+		threads.emplace_back([c, &stop, &takeDir, writerFloor] {
+			writerLoop(*c, stop, takeDir, writerFloor);
+		});
 	}
+	PreviewThread previewThread(cams, options);
 
 	// Status and stop conditions; the capture threads stop themselves at the
 	// duration, this loop only notices.
@@ -418,6 +536,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			const double dt = std::chrono::duration<double>(now - lastStatus).count();
 			RecorderStatus status;
 			status.elapsedS = static_cast<double>(hostNowNs() - startNs) / 1e9;
+			const std::vector<double> drift = driftsMs(cams);
 			std::uint64_t bytes = 0;
 			for (std::size_t i = 0; i < cams.size(); ++i) {
 				CameraStatus s;
@@ -427,6 +546,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 				s.sequenceGaps = cams[i]->gaps.load();
 				s.queueDepth = cams[i]->depth.load();
 				s.fps = static_cast<double>(s.frames - lastFrames[i]) / dt;
+				s.driftMs = drift[i];
 				s.lost = cams[i]->lost.load();
 				if (s.lost) {
 					const std::lock_guard lock(cams[i]->mutex);
@@ -438,7 +558,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			}
 			status.diskMBps = static_cast<double>(bytes - lastBytes) / 1e6 / dt;
 			lastBytes = bytes;
-			status.freeBytes = freeBytesAt(takeDir);
+			status.freeBytes = freeBytesAt(monitor ? existing : takeDir);
 			options.onStatus(status);
 			lastStatus = now;
 		}
@@ -460,6 +580,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 	for (auto &cam : cams)
 		cam->source->stop();
 	threads.clear(); // joins capture and writer threads
+	previewThread.finish();
 
 	bool anyLost = false;
 	for (std::size_t i = 0; i < cams.size(); ++i) {
@@ -469,7 +590,8 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			anyLost = true;
 			// Journalled so a repair after a crash still knows; the device's
 			// message lives in the manifest.
-			if (auto ok = cam.writer->recordLost(cam.lostHostNs);
+			if (auto ok = cam.writer ? cam.writer->recordLost(cam.lostHostNs)
+			                         : Result<void> {};
 			    !ok && reason == "duration")
 				reason = "write failed: " + ok.error().message;
 			cam.records.push_back(
@@ -480,6 +602,8 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		core::statsFromJournal(cam.records, t);
 		// A device with sound (a video file) keeps it beside the frames,
 		// for aligning cameras in time by cross-correlation.
+		if (monitor)
+			continue;
 		if (auto track = cam.source->audio(); track && track->channels > 0) {
 			if (auto ok = writeWav(takeDir / t.id / "audio.wav", *track); !ok)
 				reason += "; " + ok.error().message;
@@ -491,7 +615,9 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		reason += " (a camera was lost; see its gaps)";
 	manifest.complete = true;
 	manifest.stopReason = reason;
-	if (auto ok = (*writer)->writeManifest(manifest); !ok)
+	if (monitor)
+		return TakeSummary { {}, manifest };
+	if (auto ok = writer->writeManifest(manifest); !ok)
 		return std::unexpected(ok.error());
 	return TakeSummary { takeDir, manifest };
 }

@@ -348,6 +348,12 @@ std::string manifestToJson(const TakeManifest &m)
 		 { "cameras", cameras } };
 	if (m.storage == "ffv1")
 		j["codec"] = codecToJson(m);
+	if (!m.slate.empty())
+		j["slate"] = json { { "version", TakeSlate::kVersion },
+			            { "scene", m.slate.scene },
+			            { "shot", m.slate.shot },
+			            { "take", m.slate.take },
+			            { "notes", m.slate.notes } };
 	return j.dump(2) + "\n";
 }
 
@@ -376,6 +382,19 @@ Result<TakeManifest> manifestFromJson(const std::string &text, const std::string
 		m.complete = j.value("complete", false);
 		m.repaired = j.value("repaired", false);
 		m.stopReason = j.value("stop_reason", std::string {});
+		if (const auto it = j.find("slate"); it != j.end() && !it->is_null()) {
+			const json &s = *it;
+			if (const int v = s.value("version", 0); v != TakeSlate::kVersion)
+				return makeError(
+				        ErrorCode::InvalidData,
+				        source + ": take slate version " + std::to_string(v) +
+				                " is not supported (this build reads version " +
+				                std::to_string(TakeSlate::kVersion) + ")");
+			m.slate.scene = s.value("scene", std::string {});
+			m.slate.shot = s.value("shot", std::string {});
+			m.slate.take = s.value("take", 0);
+			m.slate.notes = s.value("notes", std::string {});
+		}
 		for (const auto &c : j.at("cameras"))
 			m.cameras.push_back(cameraFromJson(c));
 		if (m.storage == "ffv1") {

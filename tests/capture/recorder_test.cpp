@@ -7,10 +7,13 @@
 #include "timeslice/capture/recorder.h"
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
@@ -292,10 +295,14 @@ TEST_F(Recorder, AWriteErrorStopsTheTakeCleanly)
 	EXPECT_TRUE(reader->manifest().complete);
 	EXPECT_NE(reader->manifest().stopReason.find("File too large"), std::string::npos)
 	        << reader->manifest().stopReason;
+	// The first camera to hit the limit stops both: on a loaded machine the
+	// other may not have written a frame by then.
+	std::uint64_t written = 0;
 	for (const auto &cam : reader->manifest().cameras) {
-		EXPECT_GT(cam.frames, 0u);
+		written += cam.frames;
 		EXPECT_LT(cam.frames, 100u);
 	}
+	EXPECT_GT(written, 0u);
 	// What was acknowledged before the error reads back bit-exact.
 	expectGroundTruth(*reader, r);
 }
@@ -379,4 +386,112 @@ TEST_F(Recorder, AnUnknownCodecIsRefusedListingTheKnownOnes)
 	EXPECT_NE(message.find("raw, ffv1"), std::string::npos) << message;
 	EXPECT_FALSE(parsed && record(*parsed, take(), {}));
 	EXPECT_FALSE(fs::exists(take()));
+}
+
+TEST_F(Recorder, ThePreviewTapHandsOutTheLatestFramesWithoutSlowingTheWriter)
+{
+	// Paced at 200 fps: 60 frames take 0.3 s, several preview rounds.
+	// (Rendering the ground truth is what takes this test's time.)
+	std::string text = timeslice::test::smallVirtualRig(3);
+	text.replace(text.find("paced: false"), 12, "paced: true");
+	text.replace(text.find("rate: 30"), 8, "rate: 200");
+	const Rig r = rig(text);
+	RecorderOptions options;
+	options.maxFramesPerCamera = 60;
+	options.previewInterval = std::chrono::milliseconds(1);
+	options.slate = timeslice::core::TakeSlate { "4", "B", 2, "tap" };
+	std::mutex mutex;
+	std::vector<std::vector<FramePtr>> seen(3);
+	std::atomic<int> inside { 0 };
+	std::atomic<bool> overlapped { false };
+	options.onPreview = [&](std::size_t camera, const FramePtr &frame) {
+		if (inside.fetch_add(1) != 0)
+			overlapped = true;
+		{
+			const std::lock_guard lock(mutex);
+			ASSERT_LT(camera, seen.size());
+			seen[camera].push_back(frame);
+		}
+		// A slow consumer (a UI painting): frames keep being written meanwhile.
+		std::this_thread::sleep_for(std::chrono::milliseconds(20));
+		inside.fetch_sub(1);
+	};
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	EXPECT_FALSE(overlapped.load()) << "the callback is called from one thread";
+	auto reader = TakeReader::open(take());
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_EQ(reader->manifest().slate, options.slate);
+	for (std::size_t c = 0; c < 3; ++c) {
+		EXPECT_EQ(reader->manifest().cameras[c].frames, 60u);
+		EXPECT_EQ(reader->manifest().cameras[c].dropped, 0u);
+		ASSERT_FALSE(seen[c].empty()) << "camera " << c << " never previewed";
+		// Each preview is a frame exactly as delivered (and written).
+		for (const auto &frame : seen[c]) {
+			ASSERT_EQ(frame->width, 64);
+			auto truth = virtualFrameBytes(r.cameras[c], frame->sequence);
+			ASSERT_TRUE(truth);
+			EXPECT_EQ(frame->data, *truth);
+		}
+		// Latest frames only, never the same one twice, in order.
+		for (std::size_t k = 1; k < seen[c].size(); ++k)
+			EXPECT_GT(seen[c][k]->sequence, seen[c][k - 1]->sequence);
+	}
+}
+
+TEST_F(Recorder, MonitorOnlyRunsTheCamerasAndWritesNothing)
+{
+	std::string text = timeslice::test::smallVirtualRig(2);
+	text.replace(text.find("paced: false"), 12, "paced: true");
+	text.replace(text.find("rate: 30"), 8, "rate: 200");
+	const Rig r = rig(text);
+	RecorderOptions options;
+	options.monitorOnly = true;
+	options.maxFramesPerCamera = 25;
+	std::atomic<int> previews { 0 };
+	options.previewInterval = std::chrono::milliseconds(1);
+	options.onPreview = [&](std::size_t, const FramePtr &) { ++previews; };
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	EXPECT_FALSE(fs::exists(take()));
+	EXPECT_TRUE(listing().empty());
+	ASSERT_EQ(summary->manifest.cameras.size(), 2u);
+	for (const auto &cam : summary->manifest.cameras) {
+		EXPECT_EQ(cam.frames, 25u);
+		EXPECT_EQ(cam.lastSequence, 24u);
+	}
+
+	// A camera that cannot open fails the monitor as it fails a take.
+	std::string ghost = text + "  - id: ghost\n    device: /dev/video9\n";
+	auto refused = record(rig(ghost), take(), options);
+	ASSERT_FALSE(refused);
+	EXPECT_NE(refused.error().message.find("/dev/video9"), std::string::npos);
+	EXPECT_GT(previews.load(), 0); // from the first run only
+	EXPECT_FALSE(fs::exists(take()));
+}
+
+TEST_F(Recorder, StatusReportsDriftAgainstTheOtherCameras)
+{
+	const Rig r = rig(timeslice::test::smallVirtualRig(3));
+	RecorderOptions options;
+	options.maxFramesPerCamera = 400;
+	options.statusInterval = std::chrono::milliseconds(1);
+	std::vector<RecorderStatus> statuses;
+	options.onStatus = [&](const RecorderStatus &s) { statuses.push_back(s); };
+	auto summary = record(r, take(), options);
+	ASSERT_TRUE(summary) << summary.error().message;
+	for (const auto &s : statuses) {
+		ASSERT_EQ(s.cameras.size(), 3u);
+		// Median-relative: with three cameras one of them is the median.
+		int zeros = 0;
+		bool all = true;
+		for (const auto &c : s.cameras) {
+			EXPECT_TRUE(std::isfinite(c.driftMs));
+			zeros += c.driftMs == 0.0;
+			all = all && c.frames > 0;
+		}
+		if (all) {
+			EXPECT_GE(zeros, 1);
+		}
+	}
 }

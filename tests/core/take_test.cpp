@@ -451,3 +451,49 @@ TEST_F(Take, Ffv1OptionsOutOfRangeCreateNothing)
 	EXPECT_NE(writer.error().message.find("raw, ffv1"), std::string::npos);
 	EXPECT_FALSE(fs::exists(take_));
 }
+
+TEST_F(Take, TheSlateIsKeptAndOldManifestsWithoutOneStillRead)
+{
+	TakeManifest m = twoCameras();
+	m.slate = TakeSlate { "Scene 4", "12B", 7, "wind from the left\nsecond line" };
+	auto back = manifestFromJson(manifestToJson(m), "m.json");
+	ASSERT_TRUE(back) << back.error().message;
+	EXPECT_EQ(back->slate, m.slate);
+
+	// A manifest written before slates existed has no "slate" key at all.
+	TakeManifest old = twoCameras();
+	const std::string oldText = manifestToJson(old);
+	EXPECT_EQ(oldText.find("slate"), std::string::npos);
+	auto oldBack = manifestFromJson(oldText, "old.json");
+	ASSERT_TRUE(oldBack) << oldBack.error().message;
+	EXPECT_TRUE(oldBack->slate.empty());
+
+	// A slate of a later format is refused, naming the file.
+	std::string future = manifestToJson(m);
+	const auto at = future.find("\"version\": 1", future.find("\"slate\""));
+	ASSERT_NE(at, std::string::npos) << future;
+	future.replace(at, 12, "\"version\": 5");
+	auto refused = manifestFromJson(future, "future.json");
+	ASSERT_FALSE(refused);
+	EXPECT_EQ(refused.error().code, ErrorCode::InvalidData);
+	EXPECT_NE(refused.error().message.find("future.json: take slate version 5"),
+	          std::string::npos)
+	        << refused.error().message;
+}
+
+TEST_F(Take, TheSlateSurvivesTheRepairOfAKilledWriter)
+{
+	TakeManifest m = twoCameras();
+	m.slate = TakeSlate { "1", "A", 3, "" };
+	auto writer = TakeWriter::create(take_, m);
+	ASSERT_TRUE(writer) << writer.error().message;
+	const std::size_t size = frameBytes(m.cameras[0].format, 8, 6);
+	auto data = pattern(size, 0, 0);
+	ASSERT_TRUE((*writer)->camera(0).writeFrame(0, 0, 0, data.data(), size));
+	writer->reset(); // killed: the manifest still says incomplete
+	auto reader = TakeReader::open(take_);
+	ASSERT_TRUE(reader) << reader.error().message;
+	EXPECT_FALSE(reader->repairNote().empty());
+	EXPECT_EQ(reader->manifest().slate, m.slate);
+	EXPECT_EQ(reader->manifest().cameras[0].frames, 1u);
+}

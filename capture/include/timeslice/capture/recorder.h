@@ -25,6 +25,10 @@ struct CameraStatus {
 	std::uint64_t sequenceGaps = 0; ///< Frames the device skipped.
 	std::size_t queueDepth = 0; ///< Frames waiting for the writer now.
 	double fps = 0; ///< Written frames per second over the last status interval.
+	/// Timestamp drift against the other cameras, milliseconds: how far this
+	/// camera's arrival times have slipped against its own device clock since
+	/// its first frame, less the median slip of the rig's cameras.
+	double driftMs = 0;
 	bool lost = false;
 	std::string error; ///< The device's message once lost.
 };
@@ -49,6 +53,17 @@ struct RecorderOptions {
 	std::function<void(const RecorderStatus &)> onStatus; ///< Called every statusInterval.
 	std::chrono::milliseconds statusInterval { 500 };
 	std::string takeName; ///< Manifest name; default: the take folder's name.
+	core::TakeSlate slate; ///< Written into the take's manifest.
+	/// The latest frame of each camera (by rig index), for showing: called at
+	/// most once per previewInterval per camera, from a preview thread of its
+	/// own, so a slow callback never blocks capture or writing (frames that
+	/// arrive meanwhile simply replace the one waiting). Empty: no preview.
+	std::function<void(std::size_t camera, const FramePtr &frame)> onPreview;
+	std::chrono::milliseconds previewInterval { 100 };
+	/// Preview only ("armed"): the cameras run, onPreview and onStatus are
+	/// called, and nothing is written (takeDir is ignored; the summary's
+	/// manifest holds the statistics of the frames seen).
+	bool monitorOnly = false;
 };
 
 /// \brief What a finished take holds.
@@ -67,6 +82,9 @@ struct TakeSummary {
 /// is recorded as lost (with the device's message) while the others go on.
 /// Running below the free-space floor, or a write error (disk full), stops
 /// every camera cleanly; the stop reason names the cause.
+///
+/// With RecorderOptions::monitorOnly the same runs without a take (a live
+/// preview before recording).
 ///
 /// \return The take's summary, also for a take stopped early (see its
 ///         manifest's stopReason).

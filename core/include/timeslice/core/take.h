@@ -161,6 +161,22 @@ struct TakeCamera {
 	std::vector<TakeGap> gaps;
 };
 
+/// \brief The slate of a take: what the clapperboard says (manifest "slate").
+///
+/// The slate object carries its own "version" (kVersion); a manifest
+/// without one (written before slates existed) reads as an empty slate.
+struct TakeSlate {
+	static constexpr int kVersion = 1;
+	std::string scene;
+	std::string shot;
+	int take = 0; ///< Take number within the shot; 0 = not numbered.
+	std::string notes;
+
+	/// \brief Whether nothing is set (an empty slate is not written).
+	bool empty() const { return scene.empty() && shot.empty() && take == 0 && notes.empty(); }
+	bool operator==(const TakeSlate &) const = default;
+};
+
 /// \brief The manifest of a take (manifest.json, "version": 1).
 struct TakeManifest {
 	static constexpr int kVersion = 1;
@@ -176,6 +192,7 @@ struct TakeManifest {
 	bool complete = false; ///< Set when the recorder closed the take cleanly.
 	bool repaired = false; ///< Statistics were rebuilt from the journals.
 	std::string stopReason; ///< Why recording stopped ("duration", "interrupted", ...).
+	TakeSlate slate; ///< Scene, shot, take number and notes (JSON "slate", optional).
 	std::vector<TakeCamera> cameras;
 };
 
@@ -183,7 +200,8 @@ struct TakeManifest {
 std::string manifestToJson(const TakeManifest &manifest);
 
 /// \brief Parses manifest JSON; \p source names the file in errors.
-/// \retval ErrorCode::InvalidData Not JSON, a missing field, or an unknown version.
+/// \retval ErrorCode::InvalidData Not JSON, a missing field, or an unknown
+///         version (of the manifest, or of its slate).
 Result<TakeManifest> manifestFromJson(const std::string &text, const std::string &source);
 
 /// \brief Writes one camera's frames and journal. Not thread-safe: one
