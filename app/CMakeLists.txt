@@ -34,3 +34,6 @@ if(TS_ENABLE_VIEWER AND glfw3_FOUND)
 else()
   message(STATUS "timeslice-view: disabled (TS_ENABLE_VIEWER=${TS_ENABLE_VIEWER}, GLFW 3.3 found: ${glfw3_FOUND})")
 endif()
+
+# timeslice-studio: the Qt 6 rig manager and take browser (app/studio/).
+add_subdirectory(studio)

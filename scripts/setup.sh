@@ -17,6 +17,7 @@ packages=(
 	ffmpeg
 	libegl-dev libgl-dev libgl1-mesa-dri
 	libglfw3-dev xvfb xauth
+	qt6-base-dev libqt6opengl6-dev
 	libavcodec-dev libavfilter-dev libavformat-dev libavutil-dev libswscale-dev libswresample-dev
 	libaravis-dev libusb-1.0-0-dev aravis-tools aravis-tools-cli libcamera-dev libv4l-dev
 )

@@ -23,6 +23,27 @@ foreach(module core effects app capture)
   endforeach()
 endforeach()
 
+# timeslice-studio's tests (Qt 6), only where the studio is built. They run
+# under Qt's offscreen platform; the one labelled "gui" starts its own X
+# server (xvfb-run) and skips, saying so, where none can be started.
+if(TARGET timeslice_studio)
+  find_package(Qt6 REQUIRED COMPONENTS Widgets Test)
+  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/studio/*_test.cpp)
+  foreach(src ${tests})
+    get_filename_component(name ${src} NAME_WE)
+    string(REGEX REPLACE "_test$" "" name ${name})
+    set(labels "")
+    if(name STREQUAL "gui")
+      set(labels gui)
+    endif()
+    timeslice_add_test(studio ${name} ${src}
+      LINK_LIBS timeslice_studio timeslice_core timeslice_capture timeslice_test_support Qt6::Test
+      LABELS ${labels})
+    set_property(TEST studio/${name} APPEND PROPERTY ENVIRONMENT
+      "QT_QPA_PLATFORM=offscreen;XDG_CONFIG_HOME=${CMAKE_CURRENT_BINARY_DIR}/studio-settings")
+  endforeach()
+endif()
+
 # Mesa (llvmpipe) leaks a little at exit, which LeakSanitizer would report:
 # the suites that create GL contexts run without leak detection.
 set_property(TEST effects/gl_renderer app/cli app/view app/lattice app/demo APPEND PROPERTY

@@ -1,0 +1,87 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// The rig editor page: the rig's recording settings and a form per camera,
+// checked by the rig parser; its message is shown at the field it names.
+#pragma once
+
+#include <filesystem>
+#include <map>
+
+#include <QLabel>
+#include <QLineEdit>
+#include <QListWidget>
+#include <QWidget>
+
+#include "rig_draft.h"
+
+class QComboBox;
+class QFormLayout;
+
+namespace timeslice::studio {
+
+/// \brief Edits a rig file.
+class RigEditor : public QWidget
+{
+	Q_OBJECT
+public:
+	explicit RigEditor(QWidget *parent = nullptr);
+
+	/// \brief Shows \p rig (its file becomes the one save() writes).
+	void setRig(const capture::Rig &rig);
+	/// \brief The form's values.
+	RigDraft draft() const;
+	/// \brief Checks the form with the rig parser and shows the outcome.
+	DraftCheck check();
+	/// \brief Checks, then writes the rig to \p file (nothing is written
+	/// when the check fails).
+	/// \return The error shown, or "" when saved.
+	QString saveAs(const std::filesystem::path &file);
+	/// \brief saveAs() the rig's own file.
+	QString save() { return saveAs(file_); }
+	const std::filesystem::path &file() const { return file_; }
+
+	/// \brief The editor of \p field of camera \p camera (-1: the rig's settings).
+	QWidget *fieldWidget(const FieldRef &field) const;
+	/// \brief The message under the form ("" when the rig is valid).
+	QString message() const { return message_->text(); }
+	/// \brief The camera whose form is shown.
+	int currentCamera() const { return cameraList_->currentRow(); }
+	void selectCamera(int camera);
+
+	/// \brief Sets the text of \p field (for tests and scripted edits).
+	void setFieldText(const FieldRef &field, const QString &text);
+
+signals:
+	/// \brief The form checked valid as \p rig (after an edit, a load or a save).
+	void rigChanged(const timeslice::capture::Rig &rig);
+	/// \brief The rig was saved to \p file.
+	void saved(const QString &file);
+
+private:
+	void showCamera(int camera);
+	void storeCamera();
+	void markField(const FieldRef &field);
+	void addCamera();
+	void removeCamera();
+	void edited();
+
+	std::filesystem::path file_;
+	RigDraft draft_;
+	int shown_ = -1;
+	bool loading_ = false;
+
+	QLineEdit *name_;
+	QComboBox *codec_;
+	QLineEdit *queueDepth_;
+	QLineEdit *minFreeMb_;
+	QListWidget *cameraList_;
+	std::map<std::string, QWidget *> cameraFields_;
+	QComboBox *backend_;
+	QComboBox *format_;
+	QLabel *message_;
+	QLabel *fileLabel_;
+	QWidget *marked_ = nullptr;
+};
+
+} // namespace timeslice::studio
