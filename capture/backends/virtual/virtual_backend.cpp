@@ -32,8 +32,8 @@ Capabilities virtualCapabilities()
 class VirtualSource final : public Source
 {
 public:
-	VirtualSource(CameraConfig config, VirtualCameraSettings settings)
-	    : config_(std::move(config)), settings_(settings), scene_(settings.scene),
+	VirtualSource(CameraConfig config, VirtualCameraSettings settings, VirtualScene scene)
+	    : config_(std::move(config)), settings_(std::move(settings)), scene_(std::move(scene)),
 	      pool_(std::make_shared<FramePool>(
 	              core::frameBytes(config_.format, config_.width, config_.height)))
 	{}
@@ -137,12 +137,12 @@ public:
 	{
 		return std::vector<DeviceInfo> { DeviceInfo {
 			"virtual", "scene",
-			"procedural scene with moving, occluding panels (options: seed, objects, "
-			"layout arc|line, step_deg, radius_m, spacing_m, start_offset_ms, "
-			"jitter_us, "
-			"paced, fail_after, skip_every, buffers, flash (onsets in ms, \"500, "
-			"1520.5\"), "
-			"flash_ms, flash_gain)",
+			"procedural or photo-textured scene with moving, occluding panels "
+			"(options: seed, objects, layout arc|line, step_deg, radius_m, "
+			"spacing_m, start_offset_ms, jitter_us, paced, fail_after, skip_every, "
+			"buffers, flash (onsets in ms, \"500, 1520.5\"), flash_ms, flash_gain, "
+			"textures (image files for the background and the panels, "
+			"\"a.jpg, b.jpg\", or opencv-doc: Debian's opencv-doc photos))",
 			virtualCapabilities() } };
 	}
 
@@ -165,7 +165,13 @@ public:
 		auto settings = virtualSettings(config);
 		if (!settings)
 			return std::unexpected(settings.error());
-		return std::unique_ptr<Source>(std::make_unique<VirtualSource>(config, *settings));
+		// The textures are loaded now, so a photo that does not decode
+		// fails the opening, not the first frame.
+		auto scene = virtualScene(config, settings->scene);
+		if (!scene)
+			return std::unexpected(scene.error());
+		return std::unique_ptr<Source>(std::make_unique<VirtualSource>(
+		        config, std::move(*settings), std::move(*scene)));
 	}
 };
 

@@ -7,13 +7,19 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <numbers>
 #include <set>
 #include <string_view>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace timeslice::capture {
@@ -24,6 +30,13 @@ constexpr double kBackgroundZ = 10.0; // metres
 constexpr double kBackgroundHalfW = 14.0;
 constexpr double kBackgroundHalfH = 8.0;
 const cv::Scalar kSky(90, 70, 50);
+const cv::Size kBackgroundTexels(2048, 1170); // 73 texels per metre
+constexpr int kPanelTexels = 384; // a procedural panel's texture, square
+constexpr int kPanelBorder = 10; // its bright frame's line width (of kPanelTexels)
+constexpr int kPanelPhotoMaxPx = 1024; // a longer panel photo is shrunk to this
+constexpr int kCoarsestLevelPx = 16; // a photo pyramid stops above this size
+/// Where Debian's opencv-doc package puts its sample images.
+constexpr const char *kOpenCvDocData = "/usr/share/doc/opencv-doc/examples/data";
 
 std::uint64_t splitmix(std::uint64_t x)
 {
@@ -60,6 +73,9 @@ cv::Mat makeTexture(cv::Size size, std::uint64_t seed, int shapes, int cell)
 
 struct Panel {
 	cv::Mat texture;
+	/// Photo textures only: texture halved again and again (cv::pyrDown),
+	/// drawn where a view sees the panel minified (see detailLevel).
+	std::vector<cv::Mat> coarser;
 	double halfW = 0.5, halfH = 0.5; // metres
 	double ampX = 0, periodX = 1, phaseX = 0;
 	double baseZ = 4, ampZ = 0, periodZ = 1, phaseZ = 0;
@@ -70,31 +86,174 @@ struct Panel {
 
 struct VirtualScene::Data {
 	cv::Mat background;
+	std::vector<cv::Mat> backgroundCoarser; ///< As Panel::coarser.
 	std::vector<Panel> panels;
 };
 
 namespace {
 
-std::shared_ptr<const VirtualScene::Data> buildScene(const VirtualSceneOptions &options)
+std::uint64_t fnv1a(const std::vector<std::uint8_t> &bytes)
 {
+	std::uint64_t h = 1469598103934665603ull;
+	for (const std::uint8_t b : bytes)
+		h = (h ^ b) * 1099511628211ull;
+	return h;
+}
+
+/// The bytes of \p path.
+Result<std::vector<std::uint8_t>> readFile(const std::string &path)
+{
+	std::error_code ec;
+	if (!std::filesystem::is_regular_file(path, ec))
+		return core::makeError(ErrorCode::NotFound,
+		                       "texture file '" + path +
+		                               "' does not exist or is not a file");
+	std::ifstream in(path, std::ios::binary);
+	if (!in)
+		return core::makeError(ErrorCode::NotFound,
+		                       "texture file '" + path + "' cannot be opened");
+	std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+	                                std::istreambuf_iterator<char>());
+	if (in.bad())
+		return core::makeError(ErrorCode::IoError,
+		                       "texture file '" + path + "' could not be read to its end");
+	return bytes;
+}
+
+/// Successive halvings of \p texture (cv::pyrDown: Gaussian-filtered, texel
+/// i of a level centred on texel 2i of the one before) down to
+/// kCoarsestLevelPx.
+std::vector<cv::Mat> pyramidOf(const cv::Mat &texture)
+{
+	std::vector<cv::Mat> levels;
+	const cv::Mat *finer = &texture;
+	while (std::min(finer->cols, finer->rows) >= 2 * kCoarsestLevelPx) {
+		cv::Mat next;
+		cv::pyrDown(*finer, next);
+		levels.push_back(std::move(next));
+		finer = &levels.back();
+	}
+	return levels;
+}
+
+/// The background texture from \p photo: one photo pixel per texel (shrunk
+/// first, INTER_AREA, only where the photo is larger than the texture in
+/// both directions, to cover it), centred, mirrored about its edges
+/// (BORDER_REFLECT_101, repeatedly where it is much smaller) to fill the
+/// texture, and cropped to it.
+cv::Mat backgroundFromPhoto(const cv::Mat &photo)
+{
+	const double cover = std::max(static_cast<double>(kBackgroundTexels.width) / photo.cols,
+	                              static_cast<double>(kBackgroundTexels.height) / photo.rows);
+	cv::Mat source = photo;
+	if (cover < 1)
+		cv::resize(photo, source, cv::Size(), cover, cover, cv::INTER_AREA);
+	const int offsetX = (kBackgroundTexels.width - source.cols) / 2;
+	const int offsetY = (kBackgroundTexels.height - source.rows) / 2;
+	std::vector<int> columns(static_cast<std::size_t>(kBackgroundTexels.width));
+	for (int x = 0; x < kBackgroundTexels.width; ++x)
+		columns[static_cast<std::size_t>(x)] =
+		        cv::borderInterpolate(x - offsetX, source.cols, cv::BORDER_REFLECT_101);
+	cv::Mat texture(kBackgroundTexels, CV_8UC3);
+	for (int y = 0; y < kBackgroundTexels.height; ++y) {
+		const auto *src = source.ptr<cv::Vec3b>(
+		        cv::borderInterpolate(y - offsetY, source.rows, cv::BORDER_REFLECT_101));
+		auto *dst = texture.ptr<cv::Vec3b>(y);
+		for (int x = 0; x < kBackgroundTexels.width; ++x)
+			dst[x] = src[columns[static_cast<std::size_t>(x)]];
+	}
+	return texture;
+}
+
+/// A panel's texture from \p photo: its largest centred crop of the panel's
+/// \p aspect (width / height), at the photo's resolution (shrunk, INTER_AREA,
+/// only when longer than kPanelPhotoMaxPx), in a bright frame as wide,
+/// relative to the texture, as a procedural panel's.
+cv::Mat panelFromPhoto(const cv::Mat &photo, double aspect)
+{
+	int width = photo.cols, height = photo.rows;
+	if (width > height * aspect)
+		width = std::max(1, static_cast<int>(std::lround(height * aspect)));
+	else
+		height = std::max(1, static_cast<int>(std::lround(width / aspect)));
+	cv::Mat texture =
+	        photo(cv::Rect((photo.cols - width) / 2, (photo.rows - height) / 2, width, height))
+	                .clone();
+	if (const int longer = std::max(width, height); longer > kPanelPhotoMaxPx) {
+		const double shrink = static_cast<double>(kPanelPhotoMaxPx) / longer;
+		cv::Mat shrunk;
+		cv::resize(texture, shrunk,
+		           cv::Size(std::max(1, static_cast<int>(std::lround(width * shrink))),
+		                    std::max(1, static_cast<int>(std::lround(height * shrink)))),
+		           0, 0, cv::INTER_AREA);
+		texture = shrunk;
+	}
+	const int border = std::max(
+	        2,
+	        static_cast<int>(std::lround(static_cast<double>(kPanelBorder) *
+	                                     std::min(texture.cols, texture.rows) / kPanelTexels)));
+	cv::rectangle(texture, cv::Rect(0, 0, texture.cols, texture.rows),
+	              cv::Scalar(240, 240, 240), border);
+	return texture;
+}
+
+/// What a scene is built from: equal keys build byte-identical scenes.
+struct SceneKey {
+	std::uint64_t seed = 0;
+	int objects = 0;
+	/// Each texture file's content: its size and 64-bit FNV-1a hash.
+	std::vector<std::pair<std::size_t, std::uint64_t>> textures;
+
+	auto operator<=>(const SceneKey &) const = default;
+};
+
+Result<std::shared_ptr<const VirtualScene::Data>> buildScene(const VirtualSceneOptions &options)
+{
+	SceneKey key { options.seed, options.objects, {} };
+	std::vector<std::vector<std::uint8_t>> files;
+	for (const auto &path : options.textureFiles) {
+		auto bytes = readFile(path);
+		if (!bytes)
+			return std::unexpected(bytes.error());
+		key.textures.emplace_back(bytes->size(), fnv1a(*bytes));
+		files.push_back(std::move(*bytes));
+	}
 	// Scenes are shared by every camera of a process with the same settings:
-	// the textures are the expensive part and are never changed.
+	// the textures are the expensive part and are never changed. They are
+	// keyed on the photos' contents, not their names, so a photo rewritten
+	// between two cameras' openings is not mistaken for the old one.
 	static std::mutex mutex;
-	static std::map<std::pair<std::uint64_t, int>, std::weak_ptr<const VirtualScene::Data>>
-	        cache;
+	static std::map<SceneKey, std::weak_ptr<const VirtualScene::Data>> cache;
 	const std::lock_guard lock(mutex);
-	const auto key = std::make_pair(options.seed, options.objects);
 	if (auto existing = cache[key].lock())
 		return existing;
+	std::vector<cv::Mat> photos;
+	for (std::size_t i = 0; i < files.size(); ++i) {
+		cv::Mat photo = cv::imdecode(files[i], cv::IMREAD_COLOR);
+		if (photo.empty())
+			return core::makeError(ErrorCode::InvalidData,
+			                       "texture file '" + options.textureFiles[i] +
+			                               "' is not an image OpenCV can decode");
+		photos.push_back(std::move(photo));
+	}
 	auto data = std::make_shared<VirtualScene::Data>();
-	data->background = makeTexture(cv::Size(2048, 1170), options.seed, 60, 24);
+	if (photos.empty()) {
+		data->background = makeTexture(kBackgroundTexels, options.seed, 60, 24);
+	} else {
+		data->background = backgroundFromPhoto(photos[0]);
+		data->backgroundCoarser = pyramidOf(data->background);
+	}
 	cv::RNG rng(splitmix(options.seed));
 	for (int k = 0; k < options.objects; ++k) {
 		Panel p;
-		p.texture = makeTexture(cv::Size(384, 384), splitmix(options.seed + 101 * (k + 1)),
-		                        14, 12);
-		// A bright frame makes each panel's silhouette (and so occlusions) obvious.
-		cv::rectangle(p.texture, cv::Rect(0, 0, 384, 384), cv::Scalar(240, 240, 240), 10);
+		if (photos.empty()) {
+			p.texture = makeTexture(cv::Size(kPanelTexels, kPanelTexels),
+			                        splitmix(options.seed + 101 * (k + 1)), 14, 12);
+			// A bright frame makes each panel's silhouette (and so
+			// occlusions) obvious.
+			cv::rectangle(p.texture, cv::Rect(0, 0, kPanelTexels, kPanelTexels),
+			              cv::Scalar(240, 240, 240), kPanelBorder);
+		}
 		p.halfW = rng.uniform(0.35, 0.6);
 		p.halfH = rng.uniform(0.3, 0.55);
 		// Panels sweep across one another at different depths, and their
@@ -107,10 +266,18 @@ std::shared_ptr<const VirtualScene::Data> buildScene(const VirtualSceneOptions &
 		p.periodZ = rng.uniform(2.5, 5.0);
 		p.phaseZ = rng.uniform(0.0, 2 * std::numbers::pi);
 		p.y = -0.5 + 1.0 * (k % 3) / 2.0 + rng.uniform(-0.1, 0.1);
+		if (!photos.empty()) {
+			// After the motion's draws, which so stay those of the
+			// procedural scene: the photo is cropped to the panel's shape.
+			p.texture = panelFromPhoto(
+			        photos[static_cast<std::size_t>(k + 1) % photos.size()],
+			        p.halfW / p.halfH);
+			p.coarser = pyramidOf(p.texture);
+		}
 		data->panels.push_back(std::move(p));
 	}
 	cache[key] = data;
-	return data;
+	return std::shared_ptr<const VirtualScene::Data>(std::move(data));
 }
 
 cv::Vec3d panelCentre(const Panel &p, double t)
@@ -168,16 +335,50 @@ cv::Rect projectedBox(const cv::Mat &texture, const cv::Matx33d &h, cv::Size siz
 	       cv::Rect(0, 0, size.width, size.height);
 }
 
+/// The level of a texture's pyramid (0: the texture, L: coarser[L - 1],
+/// 2^L texels of the texture per texel) whose texels come nearest one image
+/// pixel at the centre of \p box where \p h (texture to image) draws it;
+/// 0 without coarser levels.
+int detailLevel(const cv::Matx33d &h, cv::Rect box, std::size_t coarserLevels)
+{
+	if (coarserLevels == 0)
+		return 0;
+	// The area of an image pixel in texels, from the Jacobian of the
+	// inverse homography at the centre.
+	const cv::Matx33d g = h.inv();
+	const cv::Vec3d q =
+	        g * cv::Vec3d(box.x + (box.width - 1) / 2.0, box.y + (box.height - 1) / 2.0, 1);
+	if (!(std::abs(q[2]) > 1e-12))
+		return 0;
+	const double u = q[0] / q[2], v = q[1] / q[2];
+	const double dudx = (g(0, 0) - u * g(2, 0)) / q[2], dudy = (g(0, 1) - u * g(2, 1)) / q[2];
+	const double dvdx = (g(1, 0) - v * g(2, 0)) / q[2], dvdy = (g(1, 1) - v * g(2, 1)) / q[2];
+	const double texelsPerPixel = std::sqrt(std::abs(dudx * dvdy - dudy * dvdx));
+	if (!(texelsPerPixel > 1))
+		return 0;
+	return static_cast<int>(std::min<double>(static_cast<double>(coarserLevels),
+	                                         std::round(std::log2(texelsPerPixel))));
+}
+
 /// Draws \p texture through \p h into the \p box of \p dst (transparent
-/// outside the texture, or filled with the sky colour when \p opaque).
-void drawPlane(cv::Mat &dst, const cv::Mat &texture, const cv::Matx33d &h, cv::Rect box,
-               bool opaque)
+/// outside the texture, or filled with the sky colour when \p opaque),
+/// from the level of its pyramid (\p texture, then \p coarser) that
+/// detailLevel() picks.
+void drawPlane(cv::Mat &dst, const cv::Mat &texture, const std::vector<cv::Mat> &coarser,
+               const cv::Matx33d &h, cv::Rect box, bool opaque)
 {
 	if (box.empty())
 		return;
+	const int level = detailLevel(h, box, coarser.size());
+	const cv::Mat &source = level == 0 ? texture : coarser[static_cast<std::size_t>(level - 1)];
 	const cv::Matx33d shift(1, 0, -box.x, 0, 1, -box.y, 0, 0, 1);
+	cv::Matx33d toBox = shift * h;
+	if (level > 0) {
+		const double scale = std::ldexp(1.0, level); // texels of the texture per texel
+		toBox = toBox * cv::Matx33d(scale, 0, 0, 0, scale, 0, 0, 0, 1);
+	}
 	cv::Mat roi = dst(box);
-	cv::warpPerspective(texture, roi, cv::Mat(shift * h), box.size(), cv::INTER_LINEAR,
+	cv::warpPerspective(source, roi, cv::Mat(toBox), box.size(), cv::INTER_LINEAR,
 	                    opaque ? cv::BORDER_CONSTANT : cv::BORDER_TRANSPARENT, kSky);
 }
 
@@ -197,11 +398,10 @@ std::array<std::uint8_t, 256> brightnessLut(double brightness)
 	return lut;
 }
 
-/// Numbers separated by commas, optionally in brackets ("[500, 1520.5]");
-/// nothing when any is not a finite number.
-std::optional<std::vector<double>> parseNumberList(const std::string &text)
+/// Items separated by commas, optionally in brackets ("[500, 1520.5]"), each
+/// trimmed of spaces; nothing when one is empty (",," or a trailing comma).
+std::optional<std::vector<std::string_view>> splitList(std::string_view text)
 {
-	std::string_view rest(text);
 	auto trim = [](std::string_view v) {
 		while (!v.empty() && std::isspace(static_cast<unsigned char>(v.front())))
 			v.remove_prefix(1);
@@ -209,25 +409,40 @@ std::optional<std::vector<double>> parseNumberList(const std::string &text)
 			v.remove_suffix(1);
 		return v;
 	};
-	rest = trim(rest);
+	std::string_view rest = trim(text);
 	if (rest.size() >= 2 && rest.front() == '[' && rest.back() == ']')
 		rest = trim(rest.substr(1, rest.size() - 2));
-	std::vector<double> values;
+	std::vector<std::string_view> items;
 	while (!rest.empty()) {
 		const std::size_t comma = rest.find(',');
 		const std::string_view item = trim(rest.substr(0, comma));
-		double value = 0;
-		const auto [end, ec] =
-		        std::from_chars(item.data(), item.data() + item.size(), value);
-		if (item.empty() || ec != std::errc() || end != item.data() + item.size() ||
-		    !std::isfinite(value))
+		if (item.empty())
 			return std::nullopt;
-		values.push_back(value);
+		items.push_back(item);
 		if (comma == std::string_view::npos)
 			break;
 		rest = rest.substr(comma + 1);
 		if (trim(rest).empty())
 			return std::nullopt; // a trailing comma
+	}
+	return items;
+}
+
+/// Numbers separated by commas, optionally in brackets ("[500, 1520.5]");
+/// nothing when any is not a finite number.
+std::optional<std::vector<double>> parseNumberList(const std::string &text)
+{
+	const auto items = splitList(text);
+	if (!items)
+		return std::nullopt;
+	std::vector<double> values;
+	for (const std::string_view item : *items) {
+		double value = 0;
+		const auto [end, ec] =
+		        std::from_chars(item.data(), item.data() + item.size(), value);
+		if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(value))
+			return std::nullopt;
+		values.push_back(value);
 	}
 	return values;
 }
@@ -269,9 +484,39 @@ double VirtualFlash::litFraction(double timeS, double exposureS) const
 	return f;
 }
 
-VirtualScene::VirtualScene(const VirtualSceneOptions &options)
-    : data_(buildScene(options)), flash_(options.flash)
+std::vector<std::string> openCvDocTextures()
+{
+	static const char *const names[] = { "building.jpg",  "baboon.jpg", "fruits.jpg",
+		                             "butterfly.jpg", "board.jpg",  "home.jpg",
+		                             "aero1.jpg",     "messi5.jpg", "squirrel_cls.jpg" };
+	std::vector<std::string> paths;
+	for (const char *name : names)
+		paths.push_back(std::string(kOpenCvDocData) + "/" + name);
+	return paths;
+}
+
+VirtualScene::VirtualScene(std::shared_ptr<const Data> data, VirtualFlash flash)
+    : data_(std::move(data)), flash_(std::move(flash))
 {}
+
+VirtualScene::VirtualScene(const VirtualSceneOptions &options) : flash_(options.flash)
+{
+	auto data = buildScene(options);
+	if (!data) {
+		// A broken precondition (see the header): there is no scene to render.
+		std::fprintf(stderr, "VirtualScene: %s\n", data.error().message.c_str());
+		std::abort();
+	}
+	data_ = std::move(*data);
+}
+
+Result<VirtualScene> VirtualScene::create(const VirtualSceneOptions &options)
+{
+	auto data = buildScene(options);
+	if (!data)
+		return std::unexpected(data.error());
+	return VirtualScene(std::move(*data), options.flash);
+}
 
 const VirtualFlash &VirtualScene::flash() const
 {
@@ -350,7 +595,7 @@ void VirtualScene::renderLit(const VirtualView &view, double timeS, PixelFormat 
 	// The cache holds it unlit, so a flash never outlives its frame.
 	if (!cache.valid_ || !sameView(cache.view_, view) || cache.format_ != format) {
 		cache.backgroundBgr_.create(size, CV_8UC3);
-		drawPlane(cache.backgroundBgr_, data_->background,
+		drawPlane(cache.backgroundBgr_, data_->background, data_->backgroundCoarser,
 		          planeToImage(view, cv::Vec3d(0, 0, kBackgroundZ), kBackgroundHalfW,
 		                       kBackgroundHalfH, data_->background.size()),
 		          all, true);
@@ -397,7 +642,7 @@ void VirtualScene::renderLit(const VirtualView &view, double timeS, PixelFormat 
 		cache.backgroundBgr_.copyTo(cache.bgr_);
 		for (const auto &d : draws) {
 			const Panel &p = data_->panels[static_cast<std::size_t>(d.index)];
-			drawPlane(cache.bgr_, p.texture, d.h, d.box, false);
+			drawPlane(cache.bgr_, p.texture, p.coarser, d.h, d.box, false);
 		}
 		convertRegion(cache.bgr_, all, format,
 		              brightnessLut(view.brightness * (1 + flashGain)), false, out,
@@ -416,7 +661,7 @@ void VirtualScene::renderLit(const VirtualView &view, double timeS, PixelFormat 
 	cache.backgroundBgr_(dirty).copyTo(cache.bgr_(dirty));
 	for (const auto &d : draws) {
 		const Panel &p = data_->panels[static_cast<std::size_t>(d.index)];
-		drawPlane(cache.bgr_, p.texture, d.h, d.box, false);
+		drawPlane(cache.bgr_, p.texture, p.coarser, d.h, d.box, false);
 	}
 	convertRegion(cache.bgr_, dirty, format, lut, identity, out, size.width);
 }
@@ -454,9 +699,9 @@ std::uint64_t VirtualCameraSettings::sequenceOf(std::uint64_t index) const
 Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 {
 	static const std::set<std::string> known = {
-		"seed",       "objects", "layout",          "step_deg",  "radius_m",
-		"spacing_m",  "paced",   "start_offset_ms", "jitter_us", "fail_after",
-		"skip_every", "buffers", "flash",           "flash_ms",  "flash_gain"
+		"seed",  "objects",         "layout",     "step_deg",   "radius_m",   "spacing_m",
+		"paced", "start_offset_ms", "jitter_us",  "fail_after", "skip_every", "buffers",
+		"flash", "flash_ms",        "flash_gain", "textures"
 	};
 	for (const auto &[key, value] : config.options)
 		if (!known.contains(key)) {
@@ -542,6 +787,34 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 		for (const double ms : *onsets)
 			s.scene.flash.onsetsS.push_back(ms / 1000.0);
 	}
+	if (const auto it = config.options.find("textures"); it != config.options.end()) {
+		const auto files = splitList(it->second);
+		if (!files || files->empty())
+			return bad("textures",
+			           "option textures = '" + it->second +
+			                   "' is not a list of image files (e.g. \"a.jpg, "
+			                   "b.jpg\") or opencv-doc");
+		for (const std::string_view file : *files) {
+			const bool named = file == "opencv-doc";
+			const auto paths = named ? openCvDocTextures()
+			                         : std::vector<std::string> { std::string(file) };
+			for (const auto &path : paths) {
+				std::error_code ec;
+				if (!std::filesystem::is_regular_file(path, ec))
+					return core::makeError(
+					        ErrorCode::NotFound,
+					        config.locate("options.textures").prefix() +
+					                "camera '" + config.id +
+					                "': texture file '" + path +
+					                "' does not exist" +
+					                (named ? " (the opencv-doc set needs "
+					                         "Debian's "
+					                         "opencv-doc package)"
+					                       : ""));
+				s.scene.textureFiles.push_back(path);
+			}
+		}
+	}
 	s.scene.flash.durationS = flashMs / 1000.0;
 	s.scene.seed = static_cast<std::uint64_t>(seed);
 	s.scene.objects = static_cast<int>(objects);
@@ -564,18 +837,30 @@ Result<VirtualCameraSettings> virtualSettings(const CameraConfig &config)
 	return s;
 }
 
+Result<VirtualScene> virtualScene(const CameraConfig &config, const VirtualSceneOptions &options)
+{
+	auto scene = VirtualScene::create(options);
+	if (!scene)
+		return core::makeError(scene.error().code,
+		                       config.locate("options.textures").prefix() + "camera '" +
+		                               config.id + "': " + scene.error().message);
+	return scene;
+}
+
 Result<std::vector<std::uint8_t>> virtualFrameBytes(const CameraConfig &config,
                                                     std::uint64_t sequence)
 {
 	auto settings = virtualSettings(config);
 	if (!settings)
 		return std::unexpected(settings.error());
-	const VirtualScene scene(settings->scene);
+	auto scene = virtualScene(config, settings->scene);
+	if (!scene)
+		return std::unexpected(scene.error());
 	std::vector<std::uint8_t> bytes(
 	        core::frameBytes(config.format, config.width, config.height));
 	VirtualRenderCache cache;
-	scene.render(settings->view, settings->timing.timeOf(sequence), config.format, bytes.data(),
-	             cache);
+	scene->render(settings->view, settings->timing.timeOf(sequence), config.format,
+	              bytes.data(), cache);
 	return bytes;
 }
 
