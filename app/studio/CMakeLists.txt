@@ -8,7 +8,12 @@ if(TS_ENABLE_STUDIO)
   find_package(Qt6 6.2 QUIET COMPONENTS Widgets Concurrent Test)
 endif()
 if(NOT TS_ENABLE_STUDIO OR NOT Qt6_FOUND)
-  message(STATUS "timeslice-studio: disabled (TS_ENABLE_STUDIO=${TS_ENABLE_STUDIO}, Qt 6 found: ${Qt6_FOUND}; "
+  if(Qt6_FOUND)
+    set(ts_qt6 "yes")
+  else()
+    set(ts_qt6 "no")
+  endif()
+  message(STATUS "timeslice-studio: disabled (TS_ENABLE_STUDIO=${TS_ENABLE_STUDIO}, Qt 6 Widgets found: ${ts_qt6}; "
                  "install qt6-base-dev, see scripts/setup.sh)")
   return()
 endif()

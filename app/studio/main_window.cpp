@@ -193,8 +193,6 @@ void MainWindow::useRig(const capture::Rig &rig)
 
 void MainWindow::setTakeFolder(const std::filesystem::path &folder)
 {
-	std::error_code ec;
-	std::filesystem::create_directories(folder, ec);
 	manager_->setTakeFolder(folder);
 	browser_->setFolder(folder);
 }

@@ -2,7 +2,10 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "rig_editor.h"
 
+#include <algorithm>
+#include <cstdio>
 #include <fstream>
+#include <set>
 
 #include <QComboBox>
 #include <QFileDialog>
@@ -11,6 +14,7 @@
 #include <QHBoxLayout>
 #include <QPushButton>
 #include <QVBoxLayout>
+#include <QtConcurrent>
 
 #include "timeslice/capture/source.h"
 
@@ -47,6 +51,48 @@ void setValue(QWidget *w, const QString &value)
 }
 
 } // namespace
+
+Discovery discoverCameras(const std::string &backend)
+{
+	Discovery d;
+	const std::vector<std::string> names =
+	        backend.empty() ? capture::backendNames() : std::vector<std::string> { backend };
+	for (const auto &name : names) {
+		auto b = capture::createBackend(name);
+		if (!b) {
+			d.problems << text(b.error().message);
+			continue;
+		}
+		auto devices = (*b)->enumerate();
+		if (!devices) {
+			d.problems << text(name + ": " + devices.error().message);
+			continue;
+		}
+		for (auto &device : *devices) {
+			if (device.backend.empty())
+				device.backend = name;
+			d.devices.push_back(std::move(device));
+		}
+	}
+	return d;
+}
+
+QString capabilityText(const capture::Capabilities &caps)
+{
+	QStringList formats;
+	for (auto f : caps.formats)
+		formats << text(std::string(core::pixelFormatName(f)));
+	return QStringLiteral("formats %1; %2x%3..%4x%5; %6..%7 fps%8%9")
+	        .arg(formats.join(QLatin1Char(',')))
+	        .arg(caps.minSize.width)
+	        .arg(caps.minSize.height)
+	        .arg(caps.maxSize.width)
+	        .arg(caps.maxSize.height)
+	        .arg(caps.minRate)
+	        .arg(caps.maxRate)
+	        .arg(caps.exposure ? QStringLiteral("; exposure") : QString {})
+	        .arg(caps.gain ? QStringLiteral("; gain") : QString {});
+}
 
 RigEditor::RigEditor(QWidget *parent) : QWidget(parent)
 {
@@ -116,6 +162,48 @@ RigEditor::RigEditor(QWidget *parent) : QWidget(parent)
 		connect(edit, &QLineEdit::editingFinished, this, &RigEditor::edited);
 	camerasLayout->addLayout(cameraForm, 1);
 	layout->addWidget(cameras, 1);
+
+	auto *discover = new QGroupBox(tr("Discover cameras"), this);
+	auto *discoverLayout = new QVBoxLayout(discover);
+	auto *discoverBar = new QHBoxLayout;
+	discoverBackend_ = new QComboBox(discover);
+	discoverBackend_->addItem(tr("all backends"), QString {});
+	for (const auto &name : capture::backendNames())
+		discoverBackend_->addItem(text(name), text(name));
+	auto *find = new QPushButton(tr("Find"), discover);
+	auto *addFound = new QPushButton(tr("Add to rig"), discover);
+	discoverBar->addWidget(discoverBackend_);
+	discoverBar->addWidget(find);
+	discoverBar->addWidget(addFound);
+	discoverBar->addStretch(1);
+	discoverLayout->addLayout(discoverBar);
+	devices_ = new QListWidget(discover);
+	devices_->setMaximumHeight(90);
+	discoverLayout->addWidget(devices_);
+	layout->addWidget(discover);
+	connect(find, &QPushButton::clicked, this,
+	        [this] { this->discover(discoverBackend_->currentData().toString()); });
+	connect(addFound, &QPushButton::clicked, this,
+	        [this] { addDiscovered(devices_->currentRow()); });
+	connect(devices_, &QListWidget::itemDoubleClicked, this,
+	        [this] { addDiscovered(devices_->currentRow()); });
+	connect(&discoverWatcher_, &QFutureWatcher<Discovery>::finished, this, [this] {
+		discovery_ = discoverWatcher_.result();
+		devices_->clear();
+		for (const auto &d : discovery_.devices)
+			devices_->addItem(QStringLiteral("%1  %2  %3 — %4")
+			                          .arg(text(d.backend), text(d.device),
+			                               text(d.description),
+			                               capabilityText(d.capabilities)));
+		for (const auto &problem : discovery_.problems) {
+			auto *item =
+			        new QListWidgetItem(tr("(cannot ask: %1)").arg(problem), devices_);
+			item->setFlags(Qt::NoItemFlags);
+		}
+		if (discovery_.devices.empty() && discovery_.problems.empty())
+			devices_->addItem(tr("(no devices found)"));
+		emit discovered();
+	});
 
 	message_ = new QLabel(this);
 	message_->setWordWrap(true);
@@ -334,6 +422,46 @@ QString RigEditor::saveAs(const std::filesystem::path &file)
 		emit rigChanged(*rig);
 	emit saved(text(file.string()));
 	return {};
+}
+
+void RigEditor::discover(const QString &backend)
+{
+	if (discoverWatcher_.isRunning())
+		return;
+	devices_->clear();
+	devices_->addItem(tr("(asking the backends…)"));
+	const std::string name = backend.toStdString();
+	discoverWatcher_.setFuture(QtConcurrent::run([name] { return discoverCameras(name); }));
+}
+
+bool RigEditor::addDiscovered(int index)
+{
+	if (index < 0 || index >= static_cast<int>(discovery_.devices.size()))
+		return false;
+	const capture::DeviceInfo &d = discovery_.devices[static_cast<std::size_t>(index)];
+	const capture::Capabilities &caps = d.capabilities;
+	storeCamera();
+	CameraDraft c;
+	std::set<std::string> ids;
+	for (const auto &cam : draft_.cameras)
+		ids.insert(cam.id);
+	for (int k = static_cast<int>(draft_.cameras.size());; ++k)
+		if (c.id = "cam" + std::to_string(k); !ids.contains(c.id))
+			break;
+	c.backend = d.backend;
+	c.device = d.device;
+	if (!caps.formats.empty())
+		c.format = std::string(core::pixelFormatName(caps.formats.front()));
+	c.width = std::to_string(std::clamp(640, caps.minSize.width, caps.maxSize.width));
+	c.height = std::to_string(std::clamp(480, caps.minSize.height, caps.maxSize.height));
+	char rate[32];
+	std::snprintf(rate, sizeof(rate), "%g", std::clamp(30.0, caps.minRate, caps.maxRate));
+	c.rate = rate;
+	draft_.cameras.push_back(c);
+	cameraList_->addItem(text(c.id));
+	cameraList_->setCurrentRow(cameraList_->count() - 1);
+	edited();
+	return true;
 }
 
 void RigEditor::addCamera()

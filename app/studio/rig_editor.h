@@ -8,17 +8,32 @@
 #include <filesystem>
 #include <map>
 
+#include <QFutureWatcher>
 #include <QLabel>
 #include <QLineEdit>
 #include <QListWidget>
 #include <QWidget>
 
 #include "rig_draft.h"
+#include "timeslice/capture/source.h"
 
 class QComboBox;
 class QFormLayout;
 
 namespace timeslice::studio {
+
+/// \brief What asking the backends for their devices found.
+struct Discovery {
+	std::vector<capture::DeviceInfo> devices;
+	QStringList problems; ///< "backend: why it could not be asked".
+};
+
+/// \brief Asks \p backend (every backend when empty) for its devices, as
+/// `timeslice cameras` does.
+Discovery discoverCameras(const std::string &backend);
+
+/// \brief A one-line summary of \p caps ("formats bgr8; 1x1..4096x4096; 0..240 fps; exposure").
+QString capabilityText(const capture::Capabilities &caps);
 
 /// \brief Edits a rig file.
 class RigEditor : public QWidget
@@ -52,11 +67,21 @@ public:
 	/// \brief Sets the text of \p field (for tests and scripted edits).
 	void setFieldText(const FieldRef &field, const QString &text);
 
+	/// \brief Lists the devices of \p backend ("" = all) on a worker thread;
+	/// discovered() follows.
+	void discover(const QString &backend);
+	/// \brief The devices listed by the last discover().
+	const Discovery &discovery() const { return discovery_; }
+	/// \brief Adds device \p index of discovery() to the rig as a new camera.
+	bool addDiscovered(int index);
+
 signals:
 	/// \brief The form checked valid as \p rig (after an edit, a load or a save).
 	void rigChanged(const timeslice::capture::Rig &rig);
 	/// \brief The rig was saved to \p file.
 	void saved(const QString &file);
+	/// \brief discover() is done.
+	void discovered();
 
 private:
 	void showCamera(int camera);
@@ -81,7 +106,12 @@ private:
 	QComboBox *format_;
 	QLabel *message_;
 	QLabel *fileLabel_;
+	QComboBox *discoverBackend_;
+	QListWidget *devices_;
+	QFutureWatcher<Discovery> discoverWatcher_;
+	Discovery discovery_;
 	QWidget *marked_ = nullptr;
 };
 
 } // namespace timeslice::studio
+Q_DECLARE_METATYPE(timeslice::capture::Rig)

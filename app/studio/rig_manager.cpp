@@ -145,7 +145,12 @@ void RigManager::setTakeFolder(const std::filesystem::path &folder)
 {
 	takeFolder_ = folder;
 	takeName_->setText(nextTakeName());
-	const QStorageInfo storage(QString::fromStdString(folder.string()));
+	// The folder is made by the first take; its disk is that of its nearest parent.
+	std::filesystem::path existing = folder;
+	std::error_code ec;
+	while (!existing.empty() && !std::filesystem::exists(existing, ec))
+		existing = existing.parent_path();
+	const QStorageInfo storage(QString::fromStdString(existing.string()));
 	disk_->setText(tr("Takes: %1\n%2 GB free")
 	                       .arg(QString::fromStdString(folder.string()))
 	                       .arg(double(storage.bytesAvailable()) / 1e9, 0, 'f', 1));

@@ -2,6 +2,8 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "take_browser.h"
 
+#include <QCoreApplication>
+#include <QDateTime>
 #include <QFileDialog>
 #include <QHBoxLayout>
 #include <QHeaderView>
@@ -22,11 +24,48 @@ TakeBrowser::TakeBrowser(QWidget *parent) : QWidget(parent)
 	auto *choose = new QPushButton(tr("Folder…"), this);
 	auto *refresh = new QPushButton(tr("Refresh"), this);
 	auto *open = new QPushButton(tr("Open in viewer"), this);
+	auto *importButton = new QPushButton(tr("Import files…"), this);
+	importButton->setToolTip(tr("Camcorder or phone videos, one per camera, as a new take "
+	                            "(timeslice import)"));
 	top->addWidget(folder_, 1);
 	top->addWidget(choose);
 	top->addWidget(refresh);
 	top->addWidget(open);
+	top->addWidget(importButton);
 	layout->addLayout(top);
+	importStatus_ = new QLabel(this);
+	importStatus_->setWordWrap(true);
+	importStatus_->hide();
+	layout->addWidget(importStatus_);
+	importProgram_ = QCoreApplication::applicationDirPath() + QStringLiteral("/timeslice");
+	connect(importButton, &QPushButton::clicked, this, [this] {
+		const QStringList files = QFileDialog::getOpenFileNames(
+		        this, tr("Import videos (one per camera, in rig order)"), {},
+		        tr("Videos (*.mp4 *.mov *.mkv *.avi *.mts *.m4v);;All files (*)"));
+		if (!files.isEmpty())
+			importFiles(files, QStringLiteral("import-") +
+			                           QDateTime::currentDateTimeUtc().toString(
+			                                   QStringLiteral("yyyyMMdd-HHmmss")));
+	});
+	connect(&import_, &QProcess::finished, this, [this](int code, QProcess::ExitStatus status) {
+		const QString output = QString::fromUtf8(import_.readAllStandardError()).trimmed();
+		const bool ok = status == QProcess::NormalExit && code == 0;
+		importStatus_->setStyleSheet(
+		        ok ? QStringLiteral("color: #207020;")
+		           : QStringLiteral("color: #c03030; font-weight: bold;"));
+		importStatus_->setText(ok ? tr("Imported %1").arg(importTake_)
+		                          : tr("Import failed: %1").arg(output));
+		model_.refresh();
+		emit imported(ok, ok ? importTake_ : output);
+	});
+	connect(&import_, &QProcess::errorOccurred, this, [this](QProcess::ProcessError error) {
+		if (error != QProcess::FailedToStart)
+			return;
+		const QString message =
+		        tr("cannot run %1: %2").arg(importProgram_, import_.errorString());
+		importStatus_->setText(tr("Import failed: %1").arg(message));
+		emit imported(false, message);
+	});
 
 	auto *split = new QSplitter(Qt::Vertical, this);
 	view_ = new QTableView(split);
@@ -79,6 +118,21 @@ TakeBrowser::TakeBrowser(QWidget *parent) : QWidget(parent)
 			view_->selectRow(model_.rowCount() - 1);
 		showDetails(selectedRow());
 	});
+}
+
+bool TakeBrowser::importFiles(const QStringList &files, const QString &name)
+{
+	if (importing() || files.isEmpty() || model_.folder().empty())
+		return false;
+	importTake_ = QString::fromStdString((model_.folder() / name.toStdString()).string());
+	QStringList args { QStringLiteral("import") };
+	args << files << QStringLiteral("--out") << importTake_ << QStringLiteral("--quiet");
+	importStatus_->show();
+	importStatus_->setStyleSheet({});
+	importStatus_->setText(
+	        tr("Importing %n file(s) into %1…", nullptr, files.size()).arg(importTake_));
+	import_.start(importProgram_, args);
+	return true;
 }
 
 void TakeBrowser::setFolder(const std::filesystem::path &folder)

@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include <QLabel>
+#include <QProcess>
 #include <QTableView>
 #include <QWidget>
 
@@ -35,11 +36,23 @@ public:
 	/// \brief The description of the selected take.
 	QString detailText() const { return details_->text(); }
 
+	/// \brief The `timeslice` program that imports footage (default: the
+	/// one beside this program).
+	void setImportProgram(const QString &program) { importProgram_ = program; }
+	/// \brief Imports video \p files (one per camera) as the new take
+	/// \p name of the folder, through `timeslice import` in its own process;
+	/// imported() follows.
+	/// \return false when an import is running already or nothing is given.
+	bool importFiles(const QStringList &files, const QString &name);
+	bool importing() const { return import_.state() != QProcess::NotRunning; }
+
 signals:
 	/// \brief The take in \p dir is to be opened in the viewer.
 	void openTake(const QString &dir);
 	/// \brief The user chose another take folder.
 	void folderChosen(const QString &folder);
+	/// \brief An import ended: the take folder, or the program's message.
+	void imported(bool ok, const QString &takeOrMessage);
 
 private:
 	void showDetails(int row);
@@ -50,6 +63,10 @@ private:
 	QLabel *details_;
 	QWidget *thumbs_;
 	QHBoxLayout *thumbsLayout_;
+	QLabel *importStatus_;
+	QProcess import_;
+	QString importProgram_;
+	QString importTake_;
 };
 
 } // namespace timeslice::studio

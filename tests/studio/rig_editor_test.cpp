@@ -137,3 +137,32 @@ TEST_F(RigEditorTest, AGoodEditIsSavedAndReadsBackWithTheEditedValues)
 	// Every value of the draft survives a round trip through the parser.
 	EXPECT_EQ(draftToYaml(draftFromRig(*rig)).text, draftToYaml(editor_->draft()).text);
 }
+
+TEST_F(RigEditorTest, DiscoveredCamerasAreWhatTimesliceCamerasListsAndJoinTheRig)
+{
+	QSignalSpy discovered(editor_.get(), &RigEditor::discovered);
+	editor_->discover(QStringLiteral("virtual"));
+	ASSERT_TRUE(discovered.wait(20000));
+	auto backend = timeslice::capture::createBackend("virtual");
+	ASSERT_TRUE(backend);
+	auto devices = (*backend)->enumerate();
+	ASSERT_TRUE(devices);
+	ASSERT_EQ(editor_->discovery().devices.size(), devices->size());
+	ASSERT_FALSE(devices->empty());
+	EXPECT_EQ(editor_->discovery().devices[0].device, (*devices)[0].device);
+	EXPECT_TRUE(editor_->discovery().problems.isEmpty());
+
+	QSignalSpy changed(editor_.get(), &RigEditor::rigChanged);
+	ASSERT_TRUE(editor_->addDiscovered(0));
+	EXPECT_FALSE(editor_->addDiscovered(99));
+	const RigDraft draft = editor_->draft();
+	ASSERT_EQ(draft.cameras.size(), 4u);
+	EXPECT_EQ(draft.cameras[3].id, "cam3");
+	EXPECT_EQ(draft.cameras[3].backend, "virtual");
+	EXPECT_EQ(draft.cameras[3].device, (*devices)[0].device);
+	EXPECT_EQ(editor_->currentCamera(), 3);
+	// The new camera makes a valid rig at once.
+	ASSERT_EQ(changed.count(), 1) << editor_->message().toStdString();
+	const auto rig = changed.at(0).at(0).value<timeslice::capture::Rig>();
+	EXPECT_EQ(rig.cameras.size(), 4u);
+}
