@@ -73,47 +73,59 @@ void ScreenshotRun::start()
 		        return !manager.tiles().empty();
 	        },
 	        [this] {
-		        if (!grab(&window_.manager(), "rig-manager.png"))
-			        return;
-		        // A bad rate typed into the editor, as the parser reports it.
+		        if (grab(&window_.manager(), "rig-manager.png"))
+			        editorPage();
+	        },
+	        30000);
+}
+
+void ScreenshotRun::editorPage()
+{
+	// The virtual backend's devices discovered, and a bad rate typed in,
+	// refused with the parser's message at the field.
+	window_.editor().discover(QStringLiteral("virtual"));
+	waitFor([this] { return !window_.editor().discovery().devices.empty(); },
+	        [this] {
 		        window_.editor().setFieldText({ 1, "rate" }, QStringLiteral("-30"));
 		        window_.editor().check();
 		        if (!grab(&window_.editor(), "rig-editor.png"))
 			        return;
 		        window_.editor().setRig(window_.manager().session().rig());
-		        waitFor(
-		                [this] {
-			                return window_.manager().session().state() ==
-			                               RigSession::State::Idle &&
-			                       window_.browser().model().rowCount() > 0 &&
-			                       !window_.browser().model().loading();
-		                },
-		                [this] {
-			                window_.browser().view().selectRow(0);
-			                if (!grab(&window_.browser(), "take-browser.png"))
-				                return;
-			                const auto dir = window_.browser().model().take(0).dir;
-			                if (const QString e = window_.viewer().open(dir);
-			                    !e.isEmpty())
-				                return fail(e);
-			                window_.pages().setCurrentWidget(&window_.viewer());
-			                const int middle = window_.viewer().steps() / 2;
-			                window_.viewer().showStep(middle);
-			                waitFor(
-			                        [this, middle] {
-				                        return window_.viewer().shown().step ==
-				                               middle;
-			                        },
-			                        [this] {
-				                        if (grab(&window_.viewer(),
-				                                 "take-viewer.png"))
-					                        QApplication::exit(0);
-			                        },
-			                        20000);
-		                },
-		                30000);
+		        browserPage();
+	        },
+	        20000);
+}
+
+void ScreenshotRun::browserPage()
+{
+	waitFor(
+	        [this] {
+		        return window_.manager().session().state() == RigSession::State::Idle &&
+		               window_.browser().model().rowCount() > 0 &&
+		               !window_.browser().model().loading();
+	        },
+	        [this] {
+		        window_.browser().view().selectRow(0);
+		        if (grab(&window_.browser(), "take-browser.png"))
+			        viewerPage();
 	        },
 	        30000);
+}
+
+void ScreenshotRun::viewerPage()
+{
+	const auto dir = window_.browser().model().take(0).dir;
+	if (const QString e = window_.viewer().open(dir); !e.isEmpty())
+		return fail(e);
+	window_.pages().setCurrentWidget(&window_.viewer());
+	const int middle = window_.viewer().steps() / 2;
+	window_.viewer().showStep(middle);
+	waitFor([this, middle] { return window_.viewer().shown().step == middle; },
+	        [this] {
+		        if (grab(&window_.viewer(), "take-viewer.png"))
+			        QApplication::exit(0);
+	        },
+	        20000);
 }
 
 } // namespace timeslice::studio

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 
 #include <QObject>
 #include <QTemporaryDir>
@@ -27,6 +28,9 @@ public:
 	void start();
 
 private:
+	void editorPage();
+	void browserPage();
+	void viewerPage();
 	void fail(const QString &message);
 	bool grab(QWidget *page, const char *name);
 	void waitFor(std::function<bool()> ready, std::function<void()> then, int timeoutMs);
