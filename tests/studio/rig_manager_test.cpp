@@ -239,3 +239,38 @@ TEST_F(RigManagerTest, TheStudioKeepsWhatTimesliceRecordKeeps)
 			EXPECT_EQ(*studio->readFrame(i, fa[k]), *cli->readFrame(i, fb[k]));
 	}
 }
+
+TEST_F(RigManagerTest, ACameraLostWhileArmedIsShownAndTheOthersKeepPreviewing)
+{
+	ASSERT_TRUE(manager_->setRig(
+	        rig(timeslice::test::pacedVirtualRig(3, 160, 120, "fail_after: 4"))));
+	manager_->arm();
+	ASSERT_TRUE(waitUntil([&] { return manager_->tiles()[1]->status().lost; }))
+	        << logOf(*manager_);
+	const auto before = manager_->tiles()[0]->status().frames;
+	ASSERT_TRUE(waitUntil([&] { return manager_->tiles()[0]->status().frames > before + 5; }));
+	EXPECT_EQ(manager_->session().state(), RigSession::State::Armed);
+	EXPECT_TRUE(manager_->tiles()[1]->alertText().startsWith(QStringLiteral("LOST: ")));
+	EXPECT_NE(logOf(*manager_).find("Camera cam1: LOST"), std::string::npos)
+	        << logOf(*manager_);
+	EXPECT_TRUE(fs::is_empty(takes_));
+	manager_->stop();
+	EXPECT_TRUE(idle());
+}
+
+TEST_F(RigManagerTest, ADiskBelowTheRigsFloorRecordsNothingAndSaysWhy)
+{
+	std::string text = timeslice::test::pacedVirtualRig(2);
+	text.replace(text.find("min_free_mb: 1"), 14, "min_free_mb: 1000000000000");
+	ASSERT_TRUE(manager_->setRig(rig(text)));
+	QSignalSpy finished(&manager_->session(), &RigSession::takeFinished);
+	manager_->setTakeDuration(0.3);
+	manager_->record();
+	ASSERT_TRUE(finished.wait(20000));
+	EXPECT_FALSE(finished.at(0).at(0).toBool());
+	const std::string message = finished.at(0).at(2).toString().toStdString();
+	EXPECT_NE(message.find("below the floor"), std::string::npos) << message;
+	EXPECT_NE(logOf(*manager_).find("Take not recorded: " + message), std::string::npos);
+	EXPECT_TRUE(fs::is_empty(takes_));
+	EXPECT_TRUE(idle());
+}
