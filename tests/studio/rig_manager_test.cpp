@@ -163,7 +163,7 @@ TEST_F(RigManagerTest, ACameraLostMidTakeIsShownOnItsTileAndInTheLogWhileTheOthe
 	EXPECT_TRUE(cams[1].lost);
 }
 
-TEST_F(RigManagerTest, ATakeFolderThatCannotBeWrittenIsAClearMessage)
+TEST_F(RigManagerTest, ATakeFolderThatCannotBeMadeIsAClearMessage)
 {
 	ASSERT_TRUE(manager_->setRig(rig(timeslice::test::pacedVirtualRig(2))));
 	manager_->setTakeDuration(0.3);
@@ -178,16 +178,24 @@ TEST_F(RigManagerTest, ATakeFolderThatCannotBeWrittenIsAClearMessage)
 	EXPECT_NE(message.find("plain-file"), std::string::npos) << message;
 	EXPECT_NE(logOf(*manager_).find("Take not recorded: " + message), std::string::npos);
 	EXPECT_TRUE(idle());
+}
 
+TEST_F(RigManagerTest, AReadOnlyTakeFolderIsAClearMessage)
+{
 	if (::geteuid() == 0)
-		GTEST_SKIP() << "running as root: a read-only folder is writable, not tested";
-	manager_->setTakeFolder(takes_);
+		GTEST_SKIP() << "running as root: a read-only folder is writable to root";
+	ASSERT_TRUE(manager_->setRig(rig(timeslice::test::pacedVirtualRig(2))));
+	manager_->setTakeDuration(0.3);
 	fs::permissions(takes_, fs::perms::owner_read | fs::perms::owner_exec);
+	QSignalSpy finished(&manager_->session(), &RigSession::takeFinished);
 	manager_->record();
 	ASSERT_TRUE(finished.wait(20000));
-	EXPECT_FALSE(finished.at(1).at(0).toBool());
-	EXPECT_NE(finished.at(1).at(2).toString().toStdString().find(takes_.string()),
-	          std::string::npos);
+	EXPECT_FALSE(finished.at(0).at(0).toBool());
+	EXPECT_NE(finished.at(0).at(2).toString().toStdString().find(takes_.string()),
+	          std::string::npos)
+	        << finished.at(0).at(2).toString().toStdString();
+	EXPECT_TRUE(fs::is_empty(takes_));
+	EXPECT_TRUE(idle());
 }
 
 TEST_F(RigManagerTest, TheStudioKeepsWhatTimesliceRecordKeeps)
