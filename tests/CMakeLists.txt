@@ -23,6 +23,17 @@ foreach(module core effects app capture)
   endforeach()
 endforeach()
 
+# The bad-input corpus driven through the CLI (tests/data/bad_input); the
+# huge PNG it makes at run time is deflated with zlib.
+find_package(ZLIB REQUIRED)
+target_compile_definitions(test_app_bad_input PRIVATE
+  TS_BAD_INPUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/bad_input")
+target_link_libraries(test_app_bad_input PRIVATE ZLIB::ZLIB)
+
+# The fuzz targets: replayed over their seed corpora by ctest (label fuzz),
+# or built for libFuzzer with TS_FUZZ=ON.
+add_subdirectory(fuzz)
+
 # timeslice-studio's tests (Qt 6), only where the studio is built. They run
 # under Qt's offscreen platform; the one labelled "gui" starts its own X
 # server (xvfb-run) and skips, saying so, where none can be started.
@@ -42,6 +53,10 @@ if(TARGET timeslice_studio)
     set_property(TEST studio/${name} APPEND PROPERTY ENVIRONMENT
       "QT_QPA_PLATFORM=offscreen;XDG_CONFIG_HOME=${CMAKE_CURRENT_BINARY_DIR}/studio-settings")
   endforeach()
+  # Aravis' fake GigE camera listens on 127.0.0.1's GVCP port: one at a time.
+  if(TEST studio/fake_camera AND TEST capture/aravis)
+    set_tests_properties(studio/fake_camera capture/aravis PROPERTIES RESOURCE_LOCK arv-fake-gv-camera)
+  endif()
 endif()
 
 # Mesa (llvmpipe) leaks a little at exit, which LeakSanitizer would report:
