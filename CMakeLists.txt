@@ -15,9 +15,11 @@ option(TS_WERROR "Treat compiler warnings as errors" OFF)
 option(TS_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(TS_FUZZ "Build the libFuzzer targets of tests/fuzz (implies TS_ASAN)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(TimesliceHelpers)
+include(TimesliceFuzz)
 
 find_package(OpenCV 4.5 REQUIRED COMPONENTS core imgproc imgcodecs video ximgproc calib3d)
 find_package(OpenImageIO REQUIRED)

@@ -16,6 +16,15 @@ function(timeslice_apply_flags target)
                                              -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(TS_FUZZ)
+    # Coverage for libFuzzer (cmake/TimesliceFuzz.cmake); with GCC every
+    # executable links the hook that the instrumentation calls.
+    target_compile_options(${target} PRIVATE ${TS_FUZZ_COMPILE_FLAGS})
+    get_target_property(type ${target} TYPE)
+    if(type STREQUAL "EXECUTABLE" AND TARGET timeslice_fuzz_coverage)
+      target_link_libraries(${target} PRIVATE timeslice_fuzz_coverage)
+    endif()
+  endif()
 endfunction()
 
 function(timeslice_add_library name)

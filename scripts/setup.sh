@@ -8,7 +8,7 @@
 set -euo pipefail
 
 packages=(
-	cmake ninja-build pkg-config g++ clang-format
+	cmake ninja-build pkg-config g++ clang-format clang
 	libgtest-dev libgmock-dev libbenchmark-dev
 	libopencv-dev libopencv-contrib-dev opencv-doc
 	libopenimageio-dev openimageio-tools

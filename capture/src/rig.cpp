@@ -3,6 +3,7 @@
 #include "timeslice/capture/rig.h"
 
 #include <algorithm>
+#include <cctype>
 #include <exception>
 #include <fstream>
 #include <set>
@@ -229,6 +230,17 @@ core::Validation Rig::validate() const
 		if (cam.id.empty())
 			problems.push_back(cam.where.prefix() + "camera " + std::to_string(i) +
 			                   " has no id");
+		// The id names the camera's folder inside the take: a plain name
+		// (the take writer's rule), never a path out of the take.
+		const bool plainId =
+		        cam.id.size() <= 64 && cam.id != "." && cam.id != ".." &&
+		        std::all_of(cam.id.begin(), cam.id.end(), [](unsigned char c) {
+			        return std::isalnum(c) || c == '_' || c == '-' || c == '.';
+		        });
+		if (!cam.id.empty() && !plainId)
+			problems.push_back(issue(cam, "id",
+			                         "the id must be a plain folder name of at most 64 "
+			                         "letters, digits, '_', '-' or '.'"));
 		for (std::size_t k = 0; k < i; ++k)
 			if (cameras[k].id == cam.id) {
 				const SourceLocation &first = cameras[k].locate("id");

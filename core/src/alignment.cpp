@@ -111,6 +111,14 @@ Result<TakeAlignment> loadAlignment(const TakeReader &take, const fs::path &take
 		return makeError(ErrorCode::IoError, path.string() + ": cannot read");
 	try {
 		const json j = json::parse(text);
+		// "format" is written by saveAlignment(); a hand-written file may
+		// leave it out, but another kind of file (a manifest, a shot) is refused.
+		if (!j.is_object() ||
+		    (j.contains("format") && j["format"] != "timeslice-alignment"))
+			return makeError(ErrorCode::InvalidData,
+			                 path.string() +
+			                         ": not a Timeslice alignment file (no \"format\": "
+			                         "\"timeslice-alignment\")");
 		const int version = j.at("version").get<int>();
 		if (version != TakeAlignment::kVersion)
 			return makeError(ErrorCode::InvalidData,

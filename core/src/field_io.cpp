@@ -28,6 +28,9 @@ namespace {
 constexpr float kFloMagic = 202021.25f;
 constexpr int kFloMaxSide = 100000;
 constexpr std::uintmax_t kFloHeaderBytes = 12;
+// EXR fields: the sizes the rest of the project handles (see image_io.cpp).
+constexpr int kExrMaxSide = 16384;
+constexpr std::int64_t kExrMaxPixels = std::int64_t { 64 } << 20;
 // Middlebury readers treat |value| > 1e9 as unknown; NaN is written as 1e10
 // so such readers see "unknown", and values with |value| >= 1e9 read as NaN.
 constexpr float kFloUnknownWritten = 1e10f;
@@ -199,6 +202,14 @@ Result<cv::Mat> readExr(const fs::path &path)
 		                         std::to_string(spec.nchannels));
 	if (spec.width < 1 || spec.height < 1)
 		return makeError(ErrorCode::InvalidData, path.string() + ": image is empty");
+	// Refused before any sample is allocated: a header can claim any size.
+	if (spec.width > kExrMaxSide || spec.height > kExrMaxSide ||
+	    std::int64_t(spec.width) * spec.height > kExrMaxPixels)
+		return makeError(ErrorCode::InvalidData,
+		                 path.string() + ": bad size " + std::to_string(spec.width) + "x" +
+		                         std::to_string(spec.height) + " (at most " +
+		                         std::to_string(kExrMaxSide) + " per side and " +
+		                         std::to_string(kExrMaxPixels >> 20) + " Mi pixels)");
 	// "u"/"v" as written by writeField(), else R/G motion vectors as other
 	// tools write them, else simply the first two channels.
 	int uChannel = findChannel(spec, { "u", "U" });
@@ -211,10 +222,23 @@ Result<cv::Mat> readExr(const fs::path &path)
 		uChannel = 0;
 		vChannel = 1;
 	}
+	// One read of the channels from u to v when they lie close together (the
+	// usual case), else one read each: never more than 4 channels in memory.
 	const int chBegin = std::min(uChannel, vChannel), chEnd = std::max(uChannel, vChannel) + 1;
 	const int count = chEnd - chBegin;
-	cv::Mat all(spec.height, spec.width, CV_32FC(count));
-	const bool ok = in.read_image(0, 0, chBegin, chEnd, OIIO::TypeDesc::FLOAT, all.data);
+	const bool together = count <= 4;
+	cv::Mat all(spec.height, spec.width, CV_32FC(together ? count : 2));
+	bool ok = true;
+	if (together) {
+		ok = in.read_image(0, 0, chBegin, chEnd, OIIO::TypeDesc::FLOAT, all.data);
+	} else {
+		const OIIO::stride_t pixelStride = 2 * sizeof(float);
+		auto *base = reinterpret_cast<float *>(all.data);
+		ok = in.read_image(0, 0, uChannel, uChannel + 1, OIIO::TypeDesc::FLOAT, base,
+		                   pixelStride) &&
+		     in.read_image(0, 0, vChannel, vChannel + 1, OIIO::TypeDesc::FLOAT, base + 1,
+		                   pixelStride);
+	}
 	if (!ok || in.has_error()) {
 		std::string detail = in.geterror();
 		if (detail.empty())
@@ -225,6 +249,8 @@ Result<cv::Mat> readExr(const fs::path &path)
 	}
 	in.close();
 	in.geterror();
+	if (!together)
+		return all;
 	cv::Mat field(spec.height, spec.width, CV_32FC2);
 	const int fromTo[] = { uChannel - chBegin, 0, vChannel - chBegin, 1 };
 	cv::mixChannels(&all, 1, &field, 1, fromTo, 2);

@@ -16,6 +16,11 @@ namespace timeslice::core {
 
 namespace {
 
+// The largest image read: every side of a rig's cameras (16384) and at most
+// 64 Mi pixels (an 8K frame is 33 Mi), so that its float copy stays near 1 GB.
+constexpr int kMaxImageSide = 16384;
+constexpr std::int64_t kMaxImagePixels = std::int64_t { 64 } << 20;
+
 std::string sizeText(const cv::Mat &m)
 {
 	return std::to_string(m.cols) + "x" + std::to_string(m.rows);
@@ -93,6 +98,15 @@ Result<cv::Mat> readImageImpl(const std::filesystem::path &path)
 		                 path.string() + ": image is " + std::to_string(spec.width) + "x" +
 		                         std::to_string(spec.height) +
 		                         " pixels, at least 2x2 are needed");
+	// Refused before any pixel is allocated: a header can claim any size.
+	if (spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
+	    std::int64_t(spec.width) * spec.height > kMaxImagePixels)
+		return makeError(ErrorCode::InvalidData,
+		                 path.string() + ": image is " + std::to_string(spec.width) + "x" +
+		                         std::to_string(spec.height) + " pixels, more than " +
+		                         std::to_string(kMaxImageSide) + " per side or " +
+		                         std::to_string(kMaxImagePixels / (1 << 20)) +
+		                         " Mi pixels in all");
 
 	// Colour is the first three channels (alpha and extra channels are not
 	// read); anything with fewer than three channels is grey in channel 0.

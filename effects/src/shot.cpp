@@ -674,6 +674,11 @@ Result<void> Shot::validate() const
 	if (width <= 0 || height <= 0)
 		return invalid("width and height must be > 0 (are " + std::to_string(width) +
 		               " x " + std::to_string(height) + ")");
+	// The renderers hold whole frames (and GL textures of this size at most).
+	if (width > kMaxSide || height > kMaxSide)
+		return invalid("width and height must be at most " + std::to_string(kMaxSide) +
+		               " (are " + std::to_string(width) + " x " + std::to_string(height) +
+		               ")");
 	if (!finite(fps) || !(fps > 0))
 		return invalid("fps must be finite and > 0 (is " + num(fps) + ")");
 	if (frames <= 0)

@@ -19,7 +19,8 @@ namespace timeslice::core {
 /// \return The image.
 /// \retval ErrorCode::NotFound The file does not exist.
 /// \retval ErrorCode::InvalidData The file is empty, truncated, not an image,
-///         or smaller than 2x2 pixels. The message names the file.
+///         smaller than 2x2 pixels, or larger than 16384 pixels per side or
+///         64 Mi pixels in all (refused before decoding). The message names the file.
 Result<cv::Mat> readImage(const std::filesystem::path &path);
 
 /// \brief Writes an 8-bit BGR or grey image (format from the extension).

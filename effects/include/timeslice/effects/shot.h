@@ -267,7 +267,8 @@ struct Shot {
 	std::string name;
 	std::string preset; ///< The preset that wrote it ("frozen_moment", ...; empty if none).
 	TakeRef take;
-	int width = 0; ///< Output size, pixels.
+	static constexpr int kMaxSide = 16384; ///< Largest width and height validate() accepts.
+	int width = 0; ///< Output size, pixels, 1..kMaxSide.
 	int height = 0;
 	double fps = 25; ///< Output frames per second.
 	int frames = 1; ///< Output frames; frame n lies at output time n / fps.

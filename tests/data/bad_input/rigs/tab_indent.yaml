@@ -1,0 +1,4 @@
+version: 1
+name: tabs
+cameras:
+	- { id: a, backend: virtual }

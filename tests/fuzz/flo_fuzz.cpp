@@ -1,0 +1,19 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+//
+// Fuzz target: a .flo field file read by core::readField.
+#include <cstddef>
+#include <cstdint>
+
+#include "fuzz_support.h"
+#include "timeslice/core/field_io.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
+{
+	const auto path = timeslice::fuzz::scratchDir() / "field.flo";
+	timeslice::fuzz::writeBytes(path, data, size);
+	auto field = timeslice::core::readField(path);
+	if (field && (field->type() != CV_32FC2 || field->empty()))
+		__builtin_trap(); // readField promises a non-empty CV_32FC2 field
+	return 0;
+}
