@@ -2,9 +2,11 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "rig_draft.h"
 
+#include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
-#include <regex>
+#include <string_view>
 
 namespace timeslice::studio {
 
@@ -38,8 +40,19 @@ std::string quoted(const std::string &s)
 /// the wrong type instead of the text changing the YAML's structure.
 std::string numeric(const std::string &typed)
 {
-	static const std::regex plain(R"(\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*)");
-	return std::regex_match(typed, plain) ? typed : quoted(typed);
+	const auto first = typed.find_first_not_of(" \t");
+	const auto last = typed.find_last_not_of(" \t");
+	if (first == std::string::npos)
+		return quoted(typed);
+	const char *begin = typed.data() + first;
+	const char *end = typed.data() + last + 1;
+	if (*begin == '+')
+		++begin;
+	double value = 0;
+	const auto [ptr, ec] = std::from_chars(begin, end, value);
+	// Plain decimal numbers only ("inf" and "nan" are words to YAML).
+	const bool plain = ec == std::errc {} && ptr == end && std::isfinite(value);
+	return plain ? std::string(begin, end) : quoted(typed);
 }
 
 bool blank(const std::string &s)
@@ -150,6 +163,19 @@ DraftCheck checkDraft(const RigDraft &draft, const std::string &sourceName)
 			if (const auto it = yaml.lines.find(line); it != yaml.lines.end())
 				check.field = it->second;
 		}
+	}
+	// The parser places the recording settings' problems at the "recording:"
+	// mapping (the line of its first key); the message names the key.
+	if (check.field.camera < 0 && !check.field.field.empty() && check.field.field != "name") {
+		const std::string_view rest =
+		        std::string_view(check.message)
+		                .substr(std::min(check.message.size(),
+		                                 check.message.find(": ") + 2));
+		for (const char *key : { "queue_depth", "min_free_mb", "codec" })
+			if (rest.starts_with(key)) {
+				check.field.field = key;
+				break;
+			}
 	}
 	return check;
 }
