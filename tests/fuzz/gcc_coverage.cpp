@@ -12,6 +12,8 @@
 
 extern "C" void __sanitizer_cov_8bit_counters_init(std::uint8_t *start, std::uint8_t *stop);
 extern "C" void __sanitizer_cov_trace_pc();
+extern "C" void __sanitizer_cov_trace_cmpf(float a, float b);
+extern "C" void __sanitizer_cov_trace_cmpd(double a, double b);
 
 namespace {
 
@@ -31,3 +33,10 @@ extern "C" [[gnu::no_sanitize_address, gnu::no_sanitize_undefined]] void __sanit
 	pc *= 0x9E3779B97F4A7C15ull;
 	++counters[pc >> (64 - kCounterBits)];
 }
+
+// GCC also reports float and double comparisons, which libFuzzer does not
+// take: they are ignored (the integer ones go to libFuzzer's own hooks).
+extern "C" void __sanitizer_cov_trace_cmpf(float, float)
+{}
+extern "C" void __sanitizer_cov_trace_cmpd(double, double)
+{}
