@@ -51,7 +51,8 @@ if(TARGET timeslice_studio)
       LINK_LIBS timeslice_studio timeslice_core timeslice_capture timeslice_test_support Qt6::Test
       LABELS ${labels})
     set_property(TEST studio/${name} APPEND PROPERTY ENVIRONMENT
-      "QT_QPA_PLATFORM=offscreen;XDG_CONFIG_HOME=${CMAKE_CURRENT_BINARY_DIR}/studio-settings")
+      "QT_QPA_PLATFORM=offscreen;XDG_CONFIG_HOME=${CMAKE_CURRENT_BINARY_DIR}/studio-settings"
+      "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/studio/lsan.supp")
   endforeach()
   # Aravis' fake GigE camera listens on 127.0.0.1's GVCP port: one at a time.
   if(TEST studio/fake_camera AND TEST capture/aravis)

@@ -61,9 +61,9 @@ int main(int argc, char **argv)
 	if (parser.isSet(screenshots)) {
 		window.resize(1280, 800);
 		window.show();
-		auto *run = new timeslice::studio::ScreenshotRun(
-		        window, parser.value(screenshots).toStdString());
-		run->start();
+		timeslice::studio::ScreenshotRun run(window,
+		                                     parser.value(screenshots).toStdString());
+		run.start();
 		return QApplication::exec();
 	}
 	window.show();

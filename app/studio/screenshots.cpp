@@ -31,6 +31,7 @@ bool ScreenshotRun::grab(QWidget *page, const char *name)
 		return false;
 	}
 	std::printf("%s\n", file.string().c_str());
+	std::fflush(stdout);
 	return true;
 }
 
