@@ -4,7 +4,7 @@
 # One fuzz target per reader of outside input: tests/fuzz/<target>_fuzz.cpp
 # with its seed corpus in tests/fuzz/corpus/<target>/. With TS_FUZZ=ON each
 # is a libFuzzer program fuzz_<target> (run them with scripts/fuzz.sh);
-# otherwise each is a replay program, and ctest's fuzz/replay_<target>
+# otherwise each is a replay program. Either way ctest's fuzz/replay_<target>
 # (label fuzz) feeds it every file of its corpus once.
 set(TS_FUZZ_TARGETS rig manifest journal ffv1 flo exr constraints image shot field_cache alignment)
 
@@ -28,6 +28,10 @@ foreach(name ${TS_FUZZ_TARGETS})
     else()
       target_link_options(${target} PRIVATE ${TS_FUZZ_LINK_FLAGS})
     endif()
+    # libFuzzer runs every seed once and stops.
+    add_test(NAME fuzz/replay_${name}
+      COMMAND ${target} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    set_tests_properties(fuzz/replay_${name} PROPERTIES LABELS fuzz)
   else()
     target_sources(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp)
     add_test(NAME fuzz/replay_${name}
@@ -35,5 +39,8 @@ foreach(name ${TS_FUZZ_TARGETS})
     set_tests_properties(fuzz/replay_${name} PROPERTIES LABELS fuzz)
   endif()
 endforeach()
+# Two targets look at the header first (tests/fuzz/fuzz_support.h).
+target_link_libraries(fuzz_exr PRIVATE OpenImageIO::OpenImageIO)
+target_link_libraries(fuzz_image PRIVATE OpenImageIO::OpenImageIO)
 # The FFV1 decoder is internal to the core library.
 target_include_directories(fuzz_ffv1 PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

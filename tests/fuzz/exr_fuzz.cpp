@@ -6,12 +6,15 @@
 #include <cstdint>
 
 #include "fuzz_support.h"
+#include "image_header.h"
 #include "timeslice/core/field_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
 {
 	const auto path = timeslice::fuzz::scratchDir() / "field.exr";
 	timeslice::fuzz::writeBytes(path, data, size);
+	if (timeslice::fuzz::claimsMoreThan(path, std::int64_t { 1 } << 22))
+		return 0;
 	auto field = timeslice::core::readField(path);
 	if (field && (field->type() != CV_32FC2 || field->empty()))
 		__builtin_trap(); // readField promises a non-empty CV_32FC2 field

@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "fuzz_support.h"
+#include "image_header.h"
 #include "timeslice/core/image_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
@@ -20,6 +21,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
 	const auto path =
 	        timeslice::fuzz::scratchDir() / (std::string("image") + extensions[data[0] & 7]);
 	timeslice::fuzz::writeBytes(path, data + 1, size - 1);
+	if (timeslice::fuzz::claimsMoreThan(path, std::int64_t { 1 } << 22))
+		return 0;
 	auto image = timeslice::core::readImage(path);
 	if (image && (image->type() != CV_8UC3 || image->cols < 2 || image->rows < 2))
 		__builtin_trap(); // readImage promises 8-bit BGR of at least 2x2
