@@ -255,6 +255,58 @@ core::Result<void> moveIntoPlace(const fs::path &temporary, const fs::path &path
 	return {};
 }
 
+core::Result<fs::path> stageText(const fs::path &path, const std::string &text)
+{
+	const fs::path temporary = temporaryFor(path);
+	const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+	if (fd < 0)
+		return makeError(ErrorCode::IoError,
+		                 path.string() + ": cannot write (" + std::strerror(errno) + ")");
+	int err = 0;
+	std::size_t done = 0;
+	while (done < text.size()) {
+		const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+		if (n < 0 && errno == EINTR)
+			continue;
+		if (n <= 0) {
+			err = n < 0 ? errno : EIO;
+			break;
+		}
+		done += static_cast<std::size_t>(n);
+	}
+	if (err == 0 && ::fsync(fd) != 0)
+		err = errno;
+	if (::close(fd) != 0 && err == 0)
+		err = errno;
+	if (err != 0) {
+		removeQuietly(temporary);
+		return makeError(ErrorCode::IoError,
+		                 path.string() + ": cannot write (" + std::strerror(err) + ")");
+	}
+	return temporary;
+}
+
+core::Result<void> placeWithSidecar(const fs::path &output, const ClipSpec &spec,
+                                    const std::function<core::Result<void>()> &place)
+{
+	if (spec.sidecar.empty())
+		return place();
+	const fs::path path = sidecarPath(output);
+	auto staged = stageText(path, spec.sidecar);
+	if (!staged)
+		return std::unexpected(staged.error());
+	if (auto ok = moveIntoPlace(*staged, path, spec.overwrite); !ok) {
+		removeQuietly(*staged);
+		return ok;
+	}
+	// The sidecar goes first: whoever sees the clip sees its sidecar.
+	if (auto ok = place(); !ok) {
+		removeQuietly(path);
+		return ok;
+	}
+	return {};
+}
+
 void removeQuietly(const fs::path &path)
 {
 	std::error_code ignored;
@@ -434,19 +486,33 @@ openClipWriter(const fs::path &output, const ClipSpec &spec, const AudioClip *au
 		                 output.string() + ": this build cannot write " +
 		                         std::string(clipFormatName(*format)) +
 		                         " (FFmpeg or one of its encoders is missing)");
+	// The clip's own names first, so that a missing folder is reported
+	// against the clip, then the sidecar's.
+	auto sidecarFree = [&]() -> core::Result<void> {
+		if (spec.sidecar.empty())
+			return {};
+		return internal::checkDestination(sidecarPath(output), spec.overwrite);
+	};
 	switch (*format) {
 	case ClipFormat::Mp4H264:
 	case ClipFormat::MovProRes:
 	case ClipFormat::MkvFfv1:
 		if (auto ok = internal::checkDestination(output, spec.overwrite); !ok)
 			return std::unexpected(ok.error());
+		if (auto ok = sidecarFree(); !ok)
+			return std::unexpected(ok.error());
 		return internal::openVideoWriter(output, *format, spec, audio);
-	default:
+	default: {
 		if (audio)
 			return makeError(ErrorCode::Unsupported,
 			                 output.string() + ": an image sequence carries no sound; "
 			                                   "write the audio to a file of its own");
-		return internal::openSequenceWriter(output, *format, spec);
+		auto writer = internal::openSequenceWriter(output, *format, spec);
+		if (writer)
+			if (auto ok = sidecarFree(); !ok)
+				return std::unexpected(ok.error());
+		return writer;
+	}
 	}
 }
 
@@ -457,34 +523,11 @@ core::Result<void> writeSidecar(const fs::path &output, const std::string &json,
 	const fs::path path = sidecarPath(output);
 	if (auto ok = internal::checkDestination(path, overwrite); !ok)
 		return ok;
-	const fs::path temporary = internal::temporaryFor(path);
-	const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-	if (fd < 0)
-		return makeError(ErrorCode::IoError,
-		                 path.string() + ": cannot write (" + std::strerror(errno) + ")");
-	int err = 0;
-	std::size_t done = 0;
-	while (done < json.size()) {
-		const ssize_t n = ::write(fd, json.data() + done, json.size() - done);
-		if (n < 0 && errno == EINTR)
-			continue;
-		if (n <= 0) {
-			err = n < 0 ? errno : EIO;
-			break;
-		}
-		done += static_cast<std::size_t>(n);
-	}
-	if (err == 0 && ::fsync(fd) != 0)
-		err = errno;
-	if (::close(fd) != 0 && err == 0)
-		err = errno;
-	if (err != 0) {
-		internal::removeQuietly(temporary);
-		return makeError(ErrorCode::IoError,
-		                 path.string() + ": cannot write (" + std::strerror(err) + ")");
-	}
-	if (auto ok = internal::moveIntoPlace(temporary, path, overwrite); !ok) {
-		internal::removeQuietly(temporary);
+	auto temporary = internal::stageText(path, json);
+	if (!temporary)
+		return std::unexpected(temporary.error());
+	if (auto ok = internal::moveIntoPlace(*temporary, path, overwrite); !ok) {
+		internal::removeQuietly(*temporary);
 		return ok;
 	}
 	return {};

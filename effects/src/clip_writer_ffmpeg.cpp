@@ -684,7 +684,10 @@ core::Result<void> VideoWriter::finish()
 		return fail(ErrorCode::IoError, "cannot close the file (" + avText(e) + ")");
 	if (auto ok = syncFile(temporary_, output_); !ok)
 		return abandon(ok.error());
-	if (auto ok = moveIntoPlace(temporary_, output_, spec_.overwrite); !ok)
+	if (auto ok = placeWithSidecar(
+	            output_, spec_,
+	            [&] { return moveIntoPlace(temporary_, output_, spec_.overwrite); });
+	    !ok)
 		return abandon(ok.error());
 	finished_ = true;
 	discard();

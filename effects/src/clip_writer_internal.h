@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -62,6 +63,22 @@ core::Result<void> syncFile(const std::filesystem::path &temporary,
 /// \retval core::ErrorCode::IoError The rename failed otherwise.
 core::Result<void> moveIntoPlace(const std::filesystem::path &temporary,
                                  const std::filesystem::path &path, bool overwrite);
+
+/// \brief Writes \p text to a new hidden temporary beside \p path
+/// (temporaryFor()) and syncs it; nothing is left behind on failure.
+/// \return The temporary.
+/// \retval core::ErrorCode::IoError Writing failed; the message names \p path.
+core::Result<std::filesystem::path> stageText(const std::filesystem::path &path,
+                                              const std::string &text);
+
+/// \brief Puts a finished clip under its final names: writes
+/// \p spec.sidecar (if any) to a synced temporary and renames it onto
+/// sidecarPath(\p output), then runs \p place, which renames the clip's
+/// own files (all or nothing); if \p place fails the sidecar is removed
+/// again. See ClipSpec::sidecar.
+/// \retval As moveIntoPlace() and stageText(), or \p place's error.
+core::Result<void> placeWithSidecar(const std::filesystem::path &output, const ClipSpec &spec,
+                                    const std::function<core::Result<void>()> &place);
 
 /// \brief Removes \p path, ignoring errors (cleanup on a failure path).
 void removeQuietly(const std::filesystem::path &path);

@@ -248,16 +248,21 @@ core::Result<void> SequenceWriter::finish()
 	for (const Image &image : written_)
 		if (auto ok = syncFile(image.temporary, image.path); !ok)
 			return abandon(ok.error());
-	for (std::size_t i = 0; i < written_.size(); ++i) {
-		if (auto ok =
-		            moveIntoPlace(written_[i].temporary, written_[i].path, spec_.overwrite);
-		    !ok) {
-			// Take back the images already in place: all or nothing.
-			for (std::size_t j = 0; j < i; ++j)
-				removeQuietly(written_[j].path);
-			return abandon(ok.error());
+	auto place = [&]() -> core::Result<void> {
+		for (std::size_t i = 0; i < written_.size(); ++i) {
+			if (auto ok = moveIntoPlace(written_[i].temporary, written_[i].path,
+			                            spec_.overwrite);
+			    !ok) {
+				// Take back the images already in place: all or nothing.
+				for (std::size_t j = 0; j < i; ++j)
+					removeQuietly(written_[j].path);
+				return ok;
+			}
 		}
-	}
+		return {};
+	};
+	if (auto ok = placeWithSidecar(output_, spec_, place); !ok)
+		return abandon(ok.error());
 	finished_ = true;
 	written_.clear();
 	return {};

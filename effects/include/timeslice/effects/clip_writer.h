@@ -126,6 +126,17 @@ struct ClipSpec {
 	/// A sequence written over a longer one leaves the older frames beyond
 	/// its own last frame in place.
 	bool overwrite = false;
+	/// JSON text for sidecarPath() of the output, written with the clip;
+	/// empty for none. openClipWriter() checks the sidecar's name as it
+	/// checks the output's (it must not exist unless \p overwrite).
+	/// finish() writes it to a hidden temporary and syncs it once the clip
+	/// is complete, renames it into place, then renames the clip's files;
+	/// should that fail, the sidecar is removed again. So a clip under its
+	/// final name always has its sidecar beside it, and a clip that fails,
+	/// or whose sidecar cannot be written, leaves neither. (With
+	/// \p overwrite, a failure after the new sidecar replaced an older one
+	/// leaves the older clip without a sidecar.)
+	std::string sidecar;
 
 	/// \brief Checks every field against the ranges documented above.
 	/// \return Valid, or Invalid with a message naming each offending field;
@@ -198,12 +209,15 @@ public:
 	virtual core::Result<void> write(const cv::Mat &frame) = 0;
 
 	/// \brief Flushes the encoders, writes the rest of the audio, closes and
-	/// syncs the files and renames them into place.
+	/// syncs the files and renames them into place, the sidecar
+	/// (ClipSpec::sidecar) first.
 	/// \retval core::ErrorCode::InvalidArgument No frame was written, fewer
 	///         than ClipSpec::frames, the audio's duration differs from the
 	///         video's by more than one frame, or an output appeared under
-	///         the final name meanwhile (and overwrite is off).
-	/// \retval core::ErrorCode::IoError Writing or renaming failed.
+	///         the final name meanwhile (or the sidecar's; and overwrite is
+	///         off).
+	/// \retval core::ErrorCode::IoError Writing or renaming failed (the
+	///         clip's files or the sidecar).
 	/// In every failure nothing is left behind and the writer is spent.
 	virtual core::Result<void> finish() = 0;
 
@@ -222,9 +236,10 @@ protected:
 /// Checks before any frame is rendered: \p spec (ClipSpec::validate()), the
 /// audio, that the folder holding \p output exists and takes a new file,
 /// that \p output (every frame name when ClipSpec::frames is given, else
-/// the first) does not exist unless ClipSpec::overwrite, and that the
-/// encoders are in this build. The audio encoder opens here, the video
-/// encoder with the first frame (FFV1's pixel format follows its type).
+/// the first) and the sidecar (when ClipSpec::sidecar is given) do not
+/// exist unless ClipSpec::overwrite, and that the encoders are in this
+/// build. The audio encoder opens here, the video encoder with the first
+/// frame (FFV1's pixel format follows its type).
 /// FFmpeg's own log is set to fatal messages only (process-wide, as the
 /// other FFmpeg users in Timeslice do): its errors come back in the Results.
 ///
@@ -235,7 +250,8 @@ protected:
 /// \param[in] audio Borrowed for the call; nullptr for no sound.
 /// \retval core::ErrorCode::InvalidArgument Bad name, spec or audio (rate,
 ///         channels, empty, duration off by more than one frame from
-///         ClipSpec::frames), odd size for H.264, or \p output exists.
+///         ClipSpec::frames), odd size for H.264, or \p output or its
+///         sidecar exists.
 /// \retval core::ErrorCode::IoError The folder does not exist or does not
 ///         take a new file; the message names \p output.
 /// \retval core::ErrorCode::Unsupported An encoder is not in this build,
@@ -252,6 +268,8 @@ core::Result<std::unique_ptr<ClipWriter>> openClipWriter(const std::filesystem::
 ///         (clipFormatOf()), or the sidecar exists and \p overwrite is off.
 /// \retval core::ErrorCode::IoError Writing failed; the message names the
 ///         sidecar; nothing is left behind.
+/// A clip's own sidecar is better given to its writer (ClipSpec::sidecar),
+/// which never leaves the clip without it.
 core::Result<void> writeSidecar(const std::filesystem::path &output, const std::string &json,
                                 bool overwrite = false);
 
