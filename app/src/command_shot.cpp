@@ -21,6 +21,7 @@
 #include "timeslice/core/image_io.h"
 #include "timeslice/effects/clip_writer.h"
 #include "timeslice/effects/presets.h"
+#include "timeslice/effects/shot_audio.h"
 #include "timeslice/effects/shot_render.h"
 
 namespace timeslice::app {
@@ -204,6 +205,8 @@ struct RenderArgs {
 	bool overwrite = false;
 	std::string preset { core::presetName(core::kDefaultPreset) };
 	std::vector<std::string> opt;
+	std::string audio; ///< The camera whose sound the clip gets (empty: chosen).
+	bool noAudio = false;
 };
 
 /// Creates the interpolator of \p name, falling back to the CPU.
@@ -224,6 +227,58 @@ core::Result<std::unique_ptr<effects::Interpolator>> interpolatorFor(const std::
 	return interpolator;
 }
 
+/// The take's sound for \p shot as \p args ask (nothing for an image
+/// sequence or --no-audio), said on stderr unless quiet.
+core::Result<std::optional<effects::ShotAudio>> renderSound(const effects::Shot &shot,
+                                                            const TakeLattice &tl,
+                                                            const RenderArgs &args,
+                                                            effects::ClipFormat format)
+{
+	const bool video = format == effects::ClipFormat::Mp4H264 ||
+	                   format == effects::ClipFormat::MovProRes ||
+	                   format == effects::ClipFormat::MkvFfv1;
+	if (!video) {
+		if (!args.audio.empty())
+			return core::makeError(core::ErrorCode::InvalidArgument,
+			                       "--audio " + args.audio + ": " +
+			                               args.output.string() +
+			                               " is an image sequence, which carries no "
+			                               "sound (render an .mp4, .mov or .mkv)");
+		return std::optional<effects::ShotAudio> {};
+	}
+	if (args.noAudio)
+		return std::optional<effects::ShotAudio> {};
+	auto sound = effects::shotAudio(*tl.take, *tl.lattice, shot, args.audio);
+	if (!sound)
+		return core::makeError(sound.error().code,
+		                       (args.audio.empty() ? std::string("the take's sound: ")
+		                                           : "--audio " + args.audio + ": ") +
+		                               sound.error().message +
+		                               " (--no-audio renders without)");
+	if (!args.quiet) {
+		if (!*sound) {
+			std::fprintf(stderr, "render: no sound (no camera of the take has any)\n");
+		} else {
+			const effects::ShotAudio &a = **sound;
+			std::string where =
+			        "in the " + std::to_string(a.realTimeFrames) + " of " +
+			        std::to_string(shot.frames) +
+			        " frames that run at real-time speed, silence in the others";
+			if (a.realTimeFrames == shot.frames)
+				where = "in all " + std::to_string(shot.frames) +
+				        " frames (they run at real-time speed)";
+			else if (a.realTimeFrames == 0)
+				where = "nowhere: no frame runs at real-time speed, the track is "
+				        "silent";
+			std::fprintf(stderr,
+			             "render: sound from camera '%s' (%d Hz, %d channel%s) %s\n",
+			             a.camera.c_str(), a.audio.sampleRate, a.audio.channels,
+			             a.audio.channels == 1 ? "" : "s", where.c_str());
+		}
+	}
+	return sound;
+}
+
 /// Renders \p shot (made for the take of \p tl) into \p args.output.
 int renderShot(const effects::Shot &shot, TakeLattice &tl, const RenderArgs &args)
 {
@@ -233,6 +288,9 @@ int renderShot(const effects::Shot &shot, TakeLattice &tl, const RenderArgs &arg
 	auto pairs = effects::shotPairs(lattice, shot);
 	if (!pairs)
 		return fail(args.shot.string() + ": " + pairs.error().message);
+	const auto format = effects::clipFormatOf(args.output);
+	if (!format)
+		return fail(format.error());
 	catchInterrupts();
 	if (args.noSolve) {
 		auto status = tl.fields->status(*pairs);
@@ -243,16 +301,10 @@ int renderShot(const effects::Shot &shot, TakeLattice &tl, const RenderArgs &arg
 				return fail("--no-solve: the field of " +
 				            tl.fields->describe(s.pair) + " (key " + s.key.hex +
 				            ") is not in the cache");
-	} else {
-		SolveProgressLine line(args.quiet, "render: solve");
-		auto solved = tl.fields->solve(
-		        *pairs, args.jobs, [&](const core::SolveProgress &p) { return line(p); });
-		line.finish();
-		if (!solved)
-			return solved.error().code == core::ErrorCode::Cancelled
-			               ? (std::fprintf(stderr, "timeslice: interrupted\n"), 130)
-			               : fail(solved.error());
 	}
+	auto sound = renderSound(shot, tl, args, *format);
+	if (!sound)
+		return fail(sound.error());
 	auto interpolator = interpolatorFor(args.renderer, args.quiet);
 	if (!interpolator)
 		return fail(interpolator.error());
@@ -266,10 +318,50 @@ int renderShot(const effects::Shot &shot, TakeLattice &tl, const RenderArgs &arg
 	spec.overwrite = args.overwrite;
 	spec.metadata["timeslice:shot"] = effects::shotToJson(shot);
 	spec.metadata["timeslice:take"] = shot.take.name;
-	auto writer = effects::openClipWriter(args.output, spec);
+	json audio = nullptr;
+	if (*sound)
+		audio = json { { "camera", (*sound)->camera },
+			       { "sample_rate", (*sound)->audio.sampleRate },
+			       { "channels", (*sound)->audio.channels },
+			       { "real_time_frames", (*sound)->realTimeFrames } };
+	const json sidecar {
+		{ "format", "timeslice-clip" },
+		{ "version", 1 },
+		{ "timeslice", "0.1.0" },
+		{ "clip", args.output.string() },
+		{ "take", tl.take->dir().string() },
+		{ "solver_preset", std::string(core::presetName(tl.fields->options().preset)) },
+		{ "solver_options", core::describeSolverOptions(tl.fields->options()) },
+		{ "renderer", (*interpolator)->description() },
+		{ "audio", audio },
+		{ "shot", json::parse(effects::shotToJson(shot)) }
+	};
+	// The writer puts the sidecar in place with the clip, never one without
+	// the other; the output's name is checked before anything is solved.
+	spec.sidecar = sidecar.dump(2) + "\n";
+	auto writer =
+	        effects::openClipWriter(args.output, spec, *sound ? &(*sound)->audio : nullptr);
 	if (!writer)
 		return fail(writer.error());
-	effects::ShotRenderer renderer(**interpolator, lattice, *tl.fields, !args.noSolve);
+	if (!args.noSolve) {
+		SolveProgressLine line(args.quiet, "render: solve");
+		auto solved = tl.fields->solve(
+		        *pairs, args.jobs, [&](const core::SolveProgress &p) { return line(p); });
+		line.finish();
+		if (!solved)
+			return solved.error().code == core::ErrorCode::Cancelled
+			               ? (std::fprintf(stderr,
+			                               "timeslice: interrupted; %s not written\n",
+			                               args.output.c_str()),
+			                  130)
+			               : fail(solved.error());
+	}
+	effects::ShotRenderer renderer(**interpolator, lattice, *tl.fields, !args.noSolve, {},
+	                               args.shot.parent_path());
+	// EXR, DPX and TIFF keep the accumulated samples' precision.
+	const bool floatOut = *format == effects::ClipFormat::ExrSequence ||
+	                      *format == effects::ClipFormat::DpxSequence ||
+	                      *format == effects::ClipFormat::TiffSequence;
 	const auto start = Clock::now();
 	const bool tty = ::isatty(STDERR_FILENO);
 	double last = -1;
@@ -282,11 +374,6 @@ int renderShot(const effects::Shot &shot, TakeLattice &tl, const RenderArgs &arg
 		auto frame = renderer.renderFrame(shot, f);
 		if (!frame)
 			return fail(frame.error());
-		// EXR, DPX and TIFF keep the accumulated samples' precision.
-		const auto format = effects::clipFormatOf(args.output);
-		const bool floatOut = format && (*format == effects::ClipFormat::ExrSequence ||
-		                                 *format == effects::ClipFormat::DpxSequence ||
-		                                 *format == effects::ClipFormat::TiffSequence);
 		cv::Mat out;
 		if (floatOut)
 			frame->convertTo(out, CV_32FC3, 1.0 / 255.0);
@@ -306,25 +393,17 @@ int renderShot(const effects::Shot &shot, TakeLattice &tl, const RenderArgs &arg
 	}
 	if (!args.quiet && tty)
 		std::fputc('\n', stderr);
+	if (interrupted()) {
+		std::fprintf(stderr, "timeslice: interrupted; %s not written\n",
+		             args.output.c_str());
+		return 130;
+	}
 	if (auto ok = (*writer)->finish(); !ok)
 		return fail(ok.error());
-	const json sidecar {
-		{ "format", "timeslice-clip" },
-		{ "version", 1 },
-		{ "timeslice", "0.1.0" },
-		{ "clip", args.output.string() },
-		{ "take", tl.take->dir().string() },
-		{ "solver_preset", std::string(core::presetName(tl.fields->options().preset)) },
-		{ "solver_options", core::describeSolverOptions(tl.fields->options()) },
-		{ "renderer", (*interpolator)->description() },
-		{ "shot", json::parse(effects::shotToJson(shot)) }
-	};
-	if (auto ok = effects::writeSidecar(args.output, sidecar.dump(2) + "\n", args.overwrite);
-	    !ok)
-		return fail(ok.error());
 	if (!args.quiet)
-		std::fprintf(stderr, "render: wrote %s (%d frames, %zu views rendered)\n",
-		             args.output.c_str(), shot.frames, renderer.samplesRendered());
+		std::fprintf(stderr, "render: wrote %s and %s (%d frames, %zu views rendered)\n",
+		             args.output.c_str(), effects::sidecarPath(args.output).c_str(),
+		             shot.frames, renderer.samplesRendered());
 	return 0;
 }
 
@@ -544,9 +623,16 @@ Command addRenderCommand(CLI::App &app)
 	        "(ProRes 422 HQ), MKV (FFV1), or an image sequence DIR/%04d.exr|dpx|tif|png");
 	cmd->footer("Fields the shot needs and the cache lacks are solved first (only those: a "
 	            "frozen moment needs one row of pairs). A sidecar CLIP.json records the shot, "
-	            "the take, the solver and the renderer. Nothing is left under the clip's name "
-	            "if rendering fails or is interrupted.\n\nExamples:\n"
+	            "the take, the solver, the renderer and the sound. Nothing is left under the "
+	            "clip's or the sidecar's name if rendering fails or is interrupted.\n\n"
+	            "Sound (MP4: AAC, MOV: PCM, MKV: FLAC; image sequences carry none): a "
+	            "camera's recorded sound (<take>/<camera>/audio.wav, a file camera's or an "
+	            "imported clip's), in sync where the shot's time runs at real-time speed "
+	            "(within 2 %), silence where it does not (slow motion, a frozen moment, the "
+	            "stop of a stop-start), with 5 ms fades where it starts and stops. A take "
+	            "without sound gives a clip without it.\n\nExamples:\n"
 	            "  timeslice render frozen.json -o frozen.mp4\n"
+	            "  timeslice render stop_start.json -o stop_start.mov --audio cam3\n"
 	            "  timeslice render ramp.json -o ramp/%04d.exr --renderer cpu");
 	cmd->add_option("shot", args->shot, "Shot file (timeslice shot new)")->required();
 	cmd->add_option("-o,--output", args->output, "Clip to write")->required();
@@ -567,6 +653,11 @@ Command addRenderCommand(CLI::App &app)
 	        ->check(CLI::IsMember({ "perceptual", "hybrid", "flow" }))
 	        ->capture_default_str();
 	cmd->add_option("--opt", args->opt, "Override one solver option, name=value (repeatable)");
+	CLI::Option *audio =
+	        cmd->add_option("--audio", args->audio,
+	                        "Camera whose sound the clip gets (default: of the cameras with "
+	                        "sound, the one nearest the shot's first view)");
+	cmd->add_flag("--no-audio", args->noAudio, "A clip without sound")->excludes(audio);
 	cmd->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
 	return { cmd, [args] { return runRender(*args); } };
 }
