@@ -121,6 +121,10 @@ MainWindow::MainWindow(const StudioOptions &options, QWidget *parent)
 			pendingSelect_.clear();
 	});
 	connect(browser_, &TakeBrowser::openTake, this, &MainWindow::openTake);
+	connect(viewer_, &TakeViewer::opened, this, [this](const QString &error) {
+		if (!error.isEmpty())
+			statusBar()->showMessage(error, 10000);
+	});
 	connect(browser_, &TakeBrowser::folderChosen, this,
 	        [this](const QString &f) { setTakeFolder(f.toStdString()); });
 	connect(&manager_->session(), &RigSession::armFailed, this, [this](const QString &message) {
@@ -199,10 +203,8 @@ void MainWindow::setTakeFolder(const std::filesystem::path &folder)
 
 void MainWindow::openTake(const QString &dir)
 {
-	const QString error = viewer_->open(dir.toStdString());
+	viewer_->open(dir.toStdString());
 	pages_->setCurrentWidget(viewer_);
-	if (!error.isEmpty())
-		statusBar()->showMessage(error, 10000);
 }
 
 void MainWindow::saveSettings()

@@ -116,17 +116,20 @@ void ScreenshotRun::browserPage()
 void ScreenshotRun::viewerPage()
 {
 	const auto dir = window_.browser().model().take(0).dir;
-	if (const QString e = window_.viewer().open(dir); !e.isEmpty())
-		return fail(e);
 	window_.pages().setCurrentWidget(&window_.viewer());
-	const int middle = window_.viewer().steps() / 2;
-	window_.viewer().showStep(middle);
-	waitFor([this, middle] { return window_.viewer().shown().step == middle; },
-	        [this] {
-		        if (grab(&window_.viewer(), "take-viewer.png"))
-			        QApplication::exit(0);
-	        },
-	        20000);
+	connect(&window_.viewer(), &TakeViewer::opened, this, [this](const QString &error) {
+		if (!error.isEmpty())
+			return fail(error);
+		const int middle = window_.viewer().steps() / 2;
+		window_.viewer().showStep(middle);
+		waitFor([this, middle] { return window_.viewer().shown().step == middle; },
+		        [this] {
+			        if (grab(&window_.viewer(), "take-viewer.png"))
+				        QApplication::exit(0);
+		        },
+		        20000);
+	});
+	window_.viewer().open(dir);
 }
 
 } // namespace timeslice::studio

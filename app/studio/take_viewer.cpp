@@ -66,6 +66,9 @@ TakeViewer::TakeViewer(QWidget *parent) : QWidget(parent)
 	connect(left, &QShortcut::activated, this, [this] { stepBy(-1); });
 	connect(right, &QShortcut::activated, this, [this] { stepBy(1); });
 	connect(slider_, &QSlider::valueChanged, this, &TakeViewer::load);
+	connect(&openWatcher_,
+	        &QFutureWatcher<std::shared_ptr<core::Result<core::TakeReader>>>::finished, this,
+	        [this] { show(opening_, std::move(*openWatcher_.result())); });
 	connect(&watcher_, &QFutureWatcher<ViewerFrames>::finished, this, [this] {
 		shown_ = watcher_.result();
 		for (std::size_t c = 0; c < pictures_.size() && c < shown_.images.size(); ++c) {
@@ -96,13 +99,25 @@ TakeViewer::TakeViewer(QWidget *parent) : QWidget(parent)
 TakeViewer::~TakeViewer()
 {
 	watcher_.waitForFinished();
+	openWatcher_.waitForFinished();
 }
 
-QString TakeViewer::open(const std::filesystem::path &dir)
+void TakeViewer::open(const std::filesystem::path &dir)
+{
+	if (openWatcher_.isRunning())
+		openWatcher_.waitForFinished(); // the later request wins, below
+	opening_ = dir;
+	title_->setText(tr("Opening %1…").arg(QString::fromStdString(dir.string())));
+	openWatcher_.setFuture(QtConcurrent::run([dir] {
+		return std::make_shared<core::Result<core::TakeReader>>(
+		        core::TakeReader::open(dir));
+	}));
+}
+
+void TakeViewer::show(const std::filesystem::path &dir, core::Result<core::TakeReader> reader)
 {
 	watcher_.waitForFinished();
 	wanted_.reset();
-	auto reader = core::TakeReader::open(dir);
 	for (auto *w : pictures_)
 		delete w->parentWidget();
 	pictures_.clear();
@@ -113,7 +128,8 @@ QString TakeViewer::open(const std::filesystem::path &dir)
 		const QString error = QString::fromStdString(reader.error().message);
 		title_->setText(tr("Cannot open the take: %1").arg(error));
 		slider_->setRange(0, 0);
-		return error;
+		emit opened(error);
+		return;
 	}
 	reader_ = std::make_shared<core::TakeReader>(std::move(*reader));
 	const auto &m = reader_->manifest();
@@ -145,11 +161,13 @@ QString TakeViewer::open(const std::filesystem::path &dir)
 		pictures_.push_back(picture);
 		captions_.push_back(caption);
 	}
-	const QSignalBlocker block(slider_);
-	slider_->setRange(0, std::max(0, steps() - 1));
-	slider_->setValue(0);
+	{
+		const QSignalBlocker block(slider_);
+		slider_->setRange(0, std::max(0, steps() - 1));
+		slider_->setValue(0);
+	}
 	load(0);
-	return {};
+	emit opened({});
 }
 
 int TakeViewer::steps() const

@@ -41,9 +41,11 @@ public:
 	explicit TakeViewer(QWidget *parent = nullptr);
 	~TakeViewer() override;
 
-	/// \brief Opens the take in \p dir (repairing it if its recorder was killed).
-	/// \return The error shown, or "".
-	QString open(const std::filesystem::path &dir);
+	/// \brief Opens the take in \p dir (repairing it if its recorder was
+	/// killed) on a worker thread; opened() follows.
+	void open(const std::filesystem::path &dir);
+	/// \brief Whether a take is being opened.
+	bool opening() const { return openWatcher_.isRunning(); }
 	/// \brief Number of steps (frames of the first camera).
 	int steps() const;
 	int step() const { return slider_->value(); }
@@ -60,9 +62,12 @@ public slots:
 signals:
 	/// \brief Step \p step is on screen.
 	void frameShown(int step);
+	/// \brief The take asked for by open() is shown; \p error says why not.
+	void opened(const QString &error);
 
 private:
 	void load(int step);
+	void show(const std::filesystem::path &dir, core::Result<core::TakeReader> reader);
 
 	std::shared_ptr<core::TakeReader> reader_;
 	std::vector<std::vector<core::JournalRecord>> frames_;
@@ -74,6 +79,8 @@ private:
 	std::vector<QLabel *> pictures_;
 	std::vector<QLabel *> captions_;
 	QFutureWatcher<ViewerFrames> watcher_;
+	QFutureWatcher<std::shared_ptr<core::Result<core::TakeReader>>> openWatcher_;
+	std::filesystem::path opening_;
 	std::optional<int> wanted_; ///< A step asked for while another loads.
 	ViewerFrames shown_;
 };

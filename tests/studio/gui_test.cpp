@@ -116,6 +116,9 @@ TEST_F(StudioGui, RecordsAFourCameraTakeAndStepsThroughIt)
 	const int steps = viewer.steps();
 	EXPECT_GE(steps, 90) << "3 s at 30 fps";
 	QSignalSpy shown(&viewer, &TakeViewer::frameShown);
+	// The arrow keys are the viewer's shortcuts: the focus must be inside it.
+	QApplication::setActiveWindow(&window);
+	viewer.setFocus();
 	for (int k = 1; k <= 5; ++k) {
 		QTest::keyClick(&viewer, Qt::Key_Right);
 		ASSERT_TRUE(waitUntil([&] { return viewer.shown().step == k; })) << "step " << k;
