@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <fstream>
 #include <set>
 #include <string>
@@ -364,8 +365,11 @@ TEST_F(Render, UnwritableOutput)
 	expectRefused(render(slow, "a.avi"), { "a.avi", "unknown clip format" }, { "folder.mkv/" });
 	fs::remove(out_ / "folder.mkv");
 	EXPECT_EQ(cachedFields(take_), 0u) << "the output is checked before any solve";
-	if (::geteuid() != 0) {
-		// A folder without write permission (root writes there anyway).
+	if (::geteuid() == 0) {
+		std::printf("running as root: the read-only folder case is left out (root writes "
+		            "there anyway)\n");
+	} else {
+		// A folder without write permission.
 		fs::create_directories(out_ / "ro");
 		fs::permissions(out_ / "ro", fs::perms::owner_read | fs::perms::owner_exec);
 		expectRefused(render(slow, "ro/a.mp4"), { "ro/a.mp4" }, { "ro/" });
