@@ -18,6 +18,7 @@
 #include "take_lattice.h"
 #include "timeslice/capture/recorder.h"
 #include "timeslice/capture/rig.h"
+#include "timeslice/capture/virtual_scene.h"
 #include "timeslice/core/image_io.h"
 #include "timeslice/effects/clip_writer.h"
 #include "timeslice/effects/presets.h"
@@ -56,8 +57,26 @@ struct PresetArgs {
 	int count = 4;
 	double spacing = 0.1;
 	std::vector<std::string> ramp; ///< "AT:PERCENT" speed keys.
+	double timeSpeed = 0; ///< space_ramp: scene seconds per output second.
+	std::string region; ///< motion_compensation: "X,Y,W,H" in output pixels.
+	double anchor = 0; ///< motion_compensation: output seconds.
+	int frame = -1; ///< restoration: the camera's frame index.
+	std::string mask; ///< restoration: mask image.
 	std::string name;
 };
+
+core::Result<effects::MotionRegion> parseRegion(const std::string &text, double anchor)
+{
+	effects::MotionRegion r;
+	char rest = 0;
+	if (std::sscanf(text.c_str(), "%d,%d,%d,%d%c", &r.x, &r.y, &r.width, &r.height, &rest) != 4)
+		return core::makeError(core::ErrorCode::InvalidArgument,
+		                       "--region " + text +
+		                               ": give X,Y,WIDTH,HEIGHT in output pixels, e.g. "
+		                               "--region 100,40,64,64");
+	r.anchorAt = anchor;
+	return r;
+}
 
 core::Result<std::vector<effects::SpeedKey>> parseRamp(const std::vector<std::string> &keys)
 {
@@ -155,6 +174,38 @@ core::Result<effects::Shot> makeShot(const std::string &preset, const PresetArgs
 			o.samples = a.samples;
 		return timeBlur(context, o);
 	}
+	if (preset == "space_ramp") {
+		SpaceRampOptions o;
+		if (!a.ramp.empty()) {
+			auto keys = parseRamp(a.ramp);
+			if (!keys)
+				return std::unexpected(keys.error());
+			o.speed = *keys;
+		}
+		o.from = a.from, o.to = a.to, o.duration = a.duration, o.time = a.time;
+		o.fps = a.fps, o.name = a.name;
+		if (a.timeSpeed > 0)
+			o.timeSpeed = a.timeSpeed;
+		return spaceRamp(context, o);
+	}
+	if (preset == "motion_compensation") {
+		MotionCompensationOptions o;
+		auto region = parseRegion(a.region, a.anchor);
+		if (!region)
+			return std::unexpected(region.error());
+		o.region = *region;
+		o.camera = a.camera, o.start = a.start, o.duration = a.duration, o.fps = a.fps;
+		o.name = a.name;
+		if (a.speed >= 0)
+			o.speed = a.speed;
+		return motionCompensation(context, o);
+	}
+	if (preset == "restoration") {
+		RestorationOptions o;
+		o.camera = a.camera, o.frame = a.frame, o.mask = a.mask, o.fps = a.fps;
+		o.name = a.name;
+		return restoration(context, o);
+	}
 	if (preset == "space_blur") {
 		SpaceBlurOptions o;
 		o.from = a.from, o.to = a.to, o.time = a.time, o.fps = a.fps, o.name = a.name;
@@ -181,7 +232,17 @@ int runShotNew(const std::string &preset, const PresetArgs &args)
 	auto context = effects::shotContext(*(*tl)->take, *(*tl)->lattice);
 	if (!context)
 		return fail(context.error());
-	auto shot = makeShot(preset, args, *context);
+	PresetArgs a = args;
+	if (!a.mask.empty()) {
+		// The renderer finds the mask from the shot file's folder.
+		std::error_code ec;
+		if (!fs::is_regular_file(a.mask, ec))
+			return fail("--mask " + a.mask + ": no such image file");
+		const fs::path folder = fs::absolute(args.output).parent_path();
+		a.mask =
+		        fs::absolute(a.mask).lexically_normal().lexically_relative(folder).string();
+	}
+	auto shot = makeShot(preset, a, *context);
 	if (!shot)
 		return fail(shot.error());
 	if (auto ok = effects::saveShot(args.output, *shot); !ok)
@@ -444,7 +505,8 @@ int runPreview(const fs::path &shotPath, const fs::path &output, int columns,
 	auto interpolator = interpolatorFor("gl", true);
 	if (!interpolator)
 		return fail(interpolator.error());
-	effects::ShotRenderer renderer(**interpolator, lattice, *(*tl)->fields, true);
+	effects::ShotRenderer renderer(**interpolator, lattice, *(*tl)->fields, true, {},
+	                               shotPath.parent_path());
 	const int tiles = std::min(shot->frames, columns * 3);
 	const int thumbW = 240, thumbH = std::max(1, thumbW * shot->height / shot->width);
 	const int rows = (tiles + columns - 1) / columns;
@@ -504,9 +566,11 @@ void addPresetOptions(CLI::App &cmd, PresetArgs &a, const std::string &preset)
 	        ->required();
 	cmd.add_option("--name", a.name, "Shot name");
 	cmd.add_option("--fps", a.fps, "Output frames per second (default: the recording's)");
-	cmd.add_option("--duration", a.duration, "Output seconds");
+	if (preset != "restoration" && preset != "frame_rate_conversion")
+		cmd.add_option("--duration", a.duration, "Output seconds");
 	const bool sweeps = preset == "frozen_moment" || preset == "live_action" ||
-	                    preset == "stop_start" || preset == "space_blur";
+	                    preset == "stop_start" || preset == "space_blur" ||
+	                    preset == "space_ramp";
 	if (sweeps) {
 		cmd.add_option("--from", a.from, "Camera the view starts at (default: the first)");
 		cmd.add_option("--to", a.to, "Camera the view ends at (default: the last)");
@@ -514,18 +578,26 @@ void addPresetOptions(CLI::App &cmd, PresetArgs &a, const std::string &preset)
 		cmd.add_option("--camera", a.camera,
 		               "Camera it is seen from (default: the middle one)");
 		if (preset != "frame_rate_conversion" && preset != "time_blur" &&
-		    preset != "time_ramp")
+		    preset != "time_ramp" && preset != "motion_compensation" &&
+		    preset != "restoration")
 			cmd.add_option("--to", a.to,
 			               "Camera the view moves to (default: it stays)");
 	}
 	if (preset == "frozen_moment" || preset == "stop_start" || preset == "space_blur")
 		cmd.add_option("--time", a.time,
 		               "Scene time it freezes at, seconds (default: the middle)");
+	if (preset == "space_ramp") {
+		cmd.add_option("--time", a.time,
+		               "Scene time of the first frame, seconds (default: the middle)");
+		cmd.add_option("--time-speed", a.timeSpeed,
+		               "Scene seconds per output second while the view sweeps (default "
+		               "0: time frozen)");
+	}
 	if (preset != "frozen_moment" && preset != "stop_start" && preset != "space_blur" &&
-	    preset != "frame_rate_conversion")
+	    preset != "frame_rate_conversion" && preset != "space_ramp" && preset != "restoration")
 		cmd.add_option("--start", a.start, "Scene time of the first frame, seconds");
 	if (preset == "live_action" || preset == "stop_start" || preset == "long_exposure" ||
-	    preset == "multiple_exposure")
+	    preset == "multiple_exposure" || preset == "motion_compensation")
 		cmd.add_option("--speed", a.speed, "Scene seconds per output second");
 	if (preset == "slow_motion")
 		cmd.add_option("--factor", a.factor, "How many times slower than real time")
@@ -534,6 +606,27 @@ void addPresetOptions(CLI::App &cmd, PresetArgs &a, const std::string &preset)
 		cmd.add_option(
 		        "--ramp", a.ramp,
 		        "Speed key OUTPUT_SECONDS:PERCENT (repeatable; default 0:100 1:10 2:100)");
+	if (preset == "space_ramp")
+		cmd.add_option("--ramp", a.ramp,
+		               "Speed key of the view OUTPUT_SECONDS:PERCENT (repeatable; only the "
+		               "ratios matter; default 0:100 1.5:10 3:100)");
+	if (preset == "motion_compensation") {
+		cmd.add_option("--region", a.region,
+		               "X,Y,WIDTH,HEIGHT of the region that stays put, output pixels")
+		        ->required();
+		cmd.add_option("--anchor", a.anchor,
+		               "Output second at which the region is where --region says")
+		        ->capture_default_str();
+	}
+	if (preset == "restoration") {
+		cmd.add_option("--frame", a.frame,
+		               "The damaged frame: index in the camera's frames")
+		        ->required();
+		cmd.add_option("--mask", a.mask,
+		               "Image of the damaged pixels (non-zero), the frame's size; stored "
+		               "relative to the shot file's folder")
+		        ->required();
+	}
 	if (preset == "long_exposure")
 		cmd.add_option("--window", a.window, "Scene seconds each frame integrates")
 		        ->capture_default_str();
@@ -572,14 +665,21 @@ Command addShotCommand(CLI::App &app)
 		{ "space_blur", "Blur along the camera path at frozen time" },
 		{ "long_exposure", "Each frame integrates a window of scene time" },
 		{ "multiple_exposure", "Each frame composites a few earlier instants" },
+		{ "space_ramp", "The view's speed follows keys while time stands still or runs" },
+		{ "motion_compensation",
+		  "A region's own motion removed: it stays put while the rest moves" },
+		{ "restoration", "A damaged region of one frame filled from its neighbours" },
 		{ "frame_rate_conversion", "One camera at another frame rate (e.g. 25 -> 50 fps)" },
 	};
 	std::vector<std::pair<CLI::App *, std::string>> presetCmds;
 	auto args = std::make_shared<PresetArgs>();
 	for (const auto &[name, what] : presets) {
 		CLI::App *p = make->add_subcommand(name, what);
-		p->footer("Example:\n  timeslice shot new " + name + " takes/t1 -o " + name +
-		          ".json\n  timeslice shot preview " + name +
+		const std::string extra = name == "motion_compensation" ? " --region 120,40,64,64"
+		                          : name == "restoration" ? " --frame 12 --mask scratch.png"
+		                                                  : "";
+		p->footer("Example:\n  timeslice shot new " + name + " takes/t1" + extra + " -o " +
+		          name + ".json\n  timeslice shot preview " + name +
 		          ".json -o sheet.png\n  timeslice render " + name + ".json -o " + name +
 		          ".mp4");
 		addPresetOptions(*p, *args, name);
@@ -669,14 +769,17 @@ Command addDemoCommand(CLI::App &app)
 	auto width = std::make_shared<int>(320);
 	auto preset = std::make_shared<std::string>(core::presetName(core::kDefaultPreset));
 	CLI::App *cmd = app.add_subcommand(
-	        "demo", "Record a built-in virtual rig (8 unsynchronized cameras, a flash), align "
+	        "demo", "Record a built-in virtual rig (8 unsynchronized cameras, a flash, real "
+	                "photographs on its panels), align "
 	                "it, and render a frozen moment, a time ramp and a long exposure");
 	cmd->add_option("--out", *out,
 	                "Folder for the take, the shots and the clips (must not "
 	                "exist)")
 	        ->capture_default_str();
-	cmd->add_option("--frames", *frames, "Frames per camera (25 fps)")
-	        ->check(CLI::Range(12, 1000))
+	cmd->add_option("--frames", *frames,
+	                "Frames per camera (25 fps; at least 20, so that the flash the take is "
+	                "aligned by stands out of the moving scene)")
+	        ->check(CLI::Range(20, 1000))
 	        ->capture_default_str();
 	cmd->add_option("--width", *width, "Frame width (16:9)")
 	        ->check(CLI::Range(64, 1920))
@@ -689,12 +792,26 @@ Command addDemoCommand(CLI::App &app)
 			        return fail(out->string() +
 			                    ": exists already; choose another --out");
 		        const int w = *width / 2 * 2, h = (*width * 9 / 16) / 2 * 2;
+		        // Real photographs on the panels and the background (Debian's
+		        // opencv-doc), so that the clips look like footage.
+		        const bool photos = std::ranges::all_of(
+		                capture::openCvDocTextures(),
+		                [](const std::string &f) { return fs::is_regular_file(f); });
+		        if (!photos)
+			        std::fprintf(stderr, "demo: opencv-doc's photographs are not "
+			                             "installed; the scene keeps its procedural "
+			                             "textures\n");
+		        // The flash in the middle of the take (25 fps), so that every
+		        // camera sees it rise and fall whatever --frames is.
 		        std::string rigText =
 		                "version: 1\nname: timeslice-demo\nrecording: { min_free_mb: 64 }\n"
 		                "defaults: { backend: virtual, format: bgr8, size: [" +
 		                std::to_string(w) + ", " + std::to_string(h) +
 		                "], rate: 25, options: { seed: 11, objects: 4, step_deg: 4, paced: "
-		                "false, flash: \"400\", flash_ms: 60 } }\ncameras:\n";
+		                "false, flash: \"" +
+		                std::to_string(*frames * 20 - 30) + "\", flash_ms: 60" +
+		                std::string(photos ? ", textures: opencv-doc" : "") +
+		                " } }\ncameras:\n";
 		        const double offsets[] = { 0.0, 27.3, 8.9, 35.6, 14.2, 39.1, 3.7, 21.5 };
 		        for (int c = 0; c < 8; ++c)
 			        rigText += "  - { id: cam" + std::to_string(c) +

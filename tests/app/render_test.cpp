@@ -473,3 +473,63 @@ TEST_F(Render, CtrlCWhileSolving)
 		}
 	}
 }
+
+// The presets whose options are the command line's own: a space ramp, a
+// motion-compensated region, and a restoration whose mask is found from the
+// shot file's folder wherever the render runs.
+TEST_F(Render, SpaceRampMotionCompensationAndRestorationFromTheCommandLine)
+{
+	const fs::path ramp =
+	        shot("ramp", "space_ramp", "--ramp 0:100 --ramp 0.2:10 --ramp 0.4:100");
+	EXPECT_EQ(readJson(ramp)["preset"], "space_ramp");
+	const fs::path steady = shot("steady", "motion_compensation",
+	                             "--camera cam1 --region 40,20,48,32 --duration 0.2");
+	EXPECT_EQ(readJson(steady)["motion_compensation"]["width"], 48);
+	const ShellRun noRegion = run("shot new motion_compensation " + quoted(take_) + " -o " +
+	                              quoted(dir_ / "none.json"));
+	EXPECT_NE(noRegion.exitCode, 0);
+	EXPECT_NE(noRegion.output.find("--region"), std::string::npos) << noRegion.output;
+	EXPECT_FALSE(fs::exists(dir_ / "none.json"));
+
+	// The mask sits beside the take; the shot file goes into another folder.
+	const fs::path mask = dir_ / "scratch.png";
+	{
+		std::ofstream pgm(dir_ / "scratch.pgm", std::ios::binary);
+		pgm << "P5 160 96 255\n";
+		for (int y = 0; y < 96; ++y)
+			for (int x = 0; x < 160; ++x)
+				pgm.put(x >= 60 && x < 90 && y >= 30 && y < 50 ? char(255)
+				                                               : char(0));
+	}
+	ASSERT_EQ(timeslice::test::runShell("ffmpeg -nostdin -v error -y -i " +
+	                                    quoted(dir_ / "scratch.pgm") + " " + quoted(mask))
+	                  .exitCode,
+	          0);
+	fs::create_directories(dir_ / "shots");
+	const ShellRun restore =
+	        run("shot new restoration " + quoted(take_) + " --camera cam1 --frame 4 --mask " +
+	            quoted(mask) + " -o " + quoted(dir_ / "shots" / "fix.json"));
+	ASSERT_EQ(restore.exitCode, 0) << restore.output;
+	EXPECT_EQ(readJson(dir_ / "shots" / "fix.json")["restoration"]["mask"], "../scratch.png");
+	const ShellRun missing = run("shot new restoration " + quoted(take_) +
+	                             " --frame 4 --mask nowhere.png -o " + quoted(dir_ / "x.json"));
+	EXPECT_NE(missing.exitCode, 0);
+	EXPECT_NE(missing.output.find("nowhere.png"), std::string::npos) << missing.output;
+
+	for (const auto &[file, clip] :
+	     { std::pair { ramp, "ramp.mkv" }, std::pair { steady, "steady.mkv" },
+	       std::pair { dir_ / "shots" / "fix.json", "fix/%04d.png" } }) {
+		if (std::string(clip).find('/') != std::string::npos)
+			fs::create_directories(out_ / "fix");
+		const ShellRun r = run("render " + quoted(file) + " -o " + quoted(out_ / clip) +
+		                       " --preset flow --renderer cpu -q");
+		ASSERT_EQ(r.exitCode, 0) << clip << "\n" << r.output;
+	}
+	EXPECT_TRUE(fs::exists(out_ / "ramp.mkv"));
+	EXPECT_TRUE(fs::exists(out_ / "steady.mkv"));
+	// One frame, the restored one, beside the sidecar.
+	const auto fixed = filesUnder(out_ / "fix");
+	EXPECT_EQ(std::count_if(fixed.begin(), fixed.end(),
+	                        [](const std::string &f) { return f.ends_with(".png"); }),
+	          1);
+}
