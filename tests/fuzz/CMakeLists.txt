@@ -39,8 +39,9 @@ foreach(name ${TS_FUZZ_TARGETS})
     set_tests_properties(fuzz/replay_${name} PROPERTIES LABELS fuzz)
   endif()
 endforeach()
-# Two targets look at the header first (tests/fuzz/fuzz_support.h).
+# Three targets call OpenImageIO themselves (tests/fuzz/image_header.h).
 target_link_libraries(fuzz_exr PRIVATE OpenImageIO::OpenImageIO)
 target_link_libraries(fuzz_image PRIVATE OpenImageIO::OpenImageIO)
+target_link_libraries(fuzz_field_cache PRIVATE OpenImageIO::OpenImageIO)
 # The FFV1 decoder is internal to the core library.
 target_include_directories(fuzz_ffv1 PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

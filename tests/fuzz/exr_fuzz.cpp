@@ -12,6 +12,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
 {
 	const auto path = timeslice::fuzz::scratchDir() / "field.exr";
+	static const bool fast = timeslice::fuzz::onlyTheReaderOfTheExtension();
+	(void)fast;
 	timeslice::fuzz::writeBytes(path, data, size);
 	if (timeslice::fuzz::claimsMoreThan(path, std::int64_t { 1 } << 22))
 		return 0;

@@ -9,11 +9,14 @@
 #include <filesystem>
 
 #include "fuzz_support.h"
+#include "image_header.h"
 #include "timeslice/core/field_cache.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size)
 {
 	using namespace timeslice::core;
+	static const bool fast = timeslice::fuzz::onlyTheReaderOfTheExtension();
+	(void)fast;
 	static const auto cache = [] {
 		FieldCacheOptions options;
 		options.sweepOnOpen = false;

@@ -15,6 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
 {
 	if (size < 1)
 		return 0;
+	static const bool fast = timeslice::fuzz::onlyTheReaderOfTheExtension();
+	(void)fast;
 	const char *extensions[] = {
 		".png", ".jpg", ".tif", ".exr", ".ppm", ".bmp", ".hdr", ".tga"
 	};

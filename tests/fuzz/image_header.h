@@ -30,4 +30,14 @@ inline bool claimsMoreThan(const std::filesystem::path &path, std::int64_t maxSa
 	return samples > maxSamples;
 }
 
+/// \brief Makes OpenImageIO open a file with the reader of its extension
+/// only. By default a file that reader refuses is offered to every other
+/// reader (FFmpeg's probing among them): the fuzzer is after our readers'
+/// handling of the refusal, not the other readers. Call once, before the
+/// first read.
+inline bool onlyTheReaderOfTheExtension()
+{
+	return OIIO::attribute("try_all_readers", 0);
+}
+
 } // namespace timeslice::fuzz
