@@ -101,6 +101,10 @@ core::Result<effects::Shot> makeShot(const std::string &preset, const PresetArgs
                                      const effects::ShotContext &context)
 {
 	using namespace effects;
+	// --ramp's speed keys (time_ramp, space_ramp); none: the preset's.
+	const auto ramp = parseRamp(a.ramp);
+	if (!ramp)
+		return std::unexpected(ramp.error());
 	if (preset == "frozen_moment") {
 		FrozenMomentOptions o;
 		o.time = a.time, o.from = a.from, o.to = a.to, o.fps = a.fps, o.name = a.name;
@@ -132,12 +136,8 @@ core::Result<effects::Shot> makeShot(const std::string &preset, const PresetArgs
 	}
 	if (preset == "time_ramp") {
 		TimeRampOptions o;
-		if (!a.ramp.empty()) {
-			auto keys = parseRamp(a.ramp);
-			if (!keys)
-				return std::unexpected(keys.error());
-			o.speed = *keys;
-		}
+		if (!ramp->empty())
+			o.speed = *ramp;
 		o.duration = a.duration, o.camera = a.camera, o.start = a.start, o.fps = a.fps;
 		o.name = a.name;
 		if (a.shutter >= 0)
@@ -176,12 +176,8 @@ core::Result<effects::Shot> makeShot(const std::string &preset, const PresetArgs
 	}
 	if (preset == "space_ramp") {
 		SpaceRampOptions o;
-		if (!a.ramp.empty()) {
-			auto keys = parseRamp(a.ramp);
-			if (!keys)
-				return std::unexpected(keys.error());
-			o.speed = *keys;
-		}
+		if (!ramp->empty())
+			o.speed = *ramp;
 		o.from = a.from, o.to = a.to, o.duration = a.duration, o.time = a.time;
 		o.fps = a.fps, o.name = a.name;
 		if (a.timeSpeed > 0)
