@@ -353,8 +353,7 @@ bool writerIsGone(const std::string &name)
 	const std::size_t at = name.rfind(".tmp-");
 	if (at == std::string::npos)
 		return false;
-	const std::string prefix =
-	        ".tmp-" + hostForFileName() + "-" + machineTag() + "-";
+	const std::string prefix = ".tmp-" + hostForFileName() + "-" + machineTag() + "-";
 	if (name.compare(at, prefix.size(), prefix) != 0)
 		return false;
 	const std::string rest = name.substr(at + prefix.size());
@@ -471,8 +470,8 @@ namespace internal {
 
 std::string temporarySuffixOf(long pid, unsigned long serial)
 {
-	return ".tmp-" + hostForFileName() + "-" + machineTag() + "-" + std::to_string(pid) +
-	       "-" + std::to_string(serial);
+	return ".tmp-" + hostForFileName() + "-" + machineTag() + "-" + std::to_string(pid) + "-" +
+	       std::to_string(serial);
 }
 
 /// One held lease: its file, kept open so that the heartbeat renews the

@@ -911,11 +911,12 @@ TEST_F(FieldCacheTest, SweepRemovesAtOnceWhatAGoneProcessOfThisMachineLeft)
 	// Fresh files all: the dead child's goes, the live writers' stay, and
 	// so does one from another machine (its pid means nothing here).
 	const fs::path dead = folder / (key.hex + ".exr" + internal::temporarySuffixOf(child, 0));
-	const fs::path mine = folder / (key.hex + ".exr" + internal::temporarySuffixOf(::getpid(), 1));
+	const fs::path mine =
+	        folder / (key.hex + ".exr" + internal::temporarySuffixOf(::getpid(), 1));
 	const fs::path parent =
 	        folder / (key.hex + ".exr" + internal::temporarySuffixOf(::getppid(), 2));
-	const fs::path foreign = folder / (key.hex + ".exr.tmp-elsewhere-0badc0de-" +
-	                                   std::to_string(child) + "-3");
+	const fs::path foreign =
+	        folder / (key.hex + ".exr.tmp-elsewhere-0badc0de-" + std::to_string(child) + "-3");
 	for (const fs::path &p : { dead, mine, parent, foreign })
 		writeText(p, "partial");
 	auto removed = cache.sweepTemporaries();
