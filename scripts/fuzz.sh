@@ -12,8 +12,8 @@
 # tests/fuzz/corpus/TARGET are read, never written); a crash is saved in
 # <build>/fuzz-artifacts/TARGET/ and stops the run with libFuzzer's report.
 # Extra libFuzzer flags: TS_FUZZ_FLAGS="-max_len=8192 ...". Leak detection
-# is off unless TS_FUZZ_DETECT_LEAKS=1 (third-party readers leak on some
-# error paths).
+# (per input and at exit) is off unless TS_FUZZ_DETECT_LEAKS=1: the image
+# readers leak a little on some error paths (tests/fuzz/README.md).
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -48,7 +48,7 @@ for t in "${targets[@]}"; do
 	mkdir -p "$work" "$artifacts"
 	echo "fuzz: $t for ${seconds}s (corpus $work, seeds tests/fuzz/corpus/$t)" >&2
 	# shellcheck disable=SC2086 # TS_FUZZ_FLAGS is a list of flags
-	if ! ASAN_OPTIONS="abort_on_error=1:${ASAN_OPTIONS:-}" nice -n 10 \
+	if ! ASAN_OPTIONS="abort_on_error=1:detect_leaks=${TS_FUZZ_DETECT_LEAKS:-0}:${ASAN_OPTIONS:-}" nice -n 10 \
 		"$build/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -print_final_stats=1 \
 		-timeout=20 -rss_limit_mb=2560 -detect_leaks="${TS_FUZZ_DETECT_LEAKS:-0}" \
 		-artifact_prefix="$artifacts" ${TS_FUZZ_FLAGS:-} \
