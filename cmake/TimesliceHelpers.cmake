@@ -53,6 +53,6 @@ function(timeslice_add_test module name src)
   timeslice_apply_flags(${target})
   add_test(NAME ${module}/${name} COMMAND ${target})
   set_tests_properties(${module}/${name} PROPERTIES
-    ENVIRONMENT "TIMESLICE_DATA=${TS_TEST_DATA_DIR};TIMESLICE_BIN=$<TARGET_FILE_DIR:timeslice>"
+    ENVIRONMENT "TIMESLICE_DATA=${TS_TEST_DATA_DIR};TIMESLICE_BIN=$<TARGET_FILE_DIR:timeslice>;TIMESLICE_SOURCE=${PROJECT_SOURCE_DIR}"
     LABELS "${module};${ARG_LABELS}")
 endfunction()

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -25,6 +26,10 @@ inline bool hasBackend(const std::string &name)
 /// The repository's rigs/ folder (found from this file's location).
 inline std::filesystem::path rigsDir()
 {
+	// ctest gives the source tree (__FILE__ is relative where ccache
+	// rewrites paths against a base folder).
+	if (const char *source = std::getenv("TIMESLICE_SOURCE"))
+		return std::filesystem::path(source) / "rigs";
 	return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "rigs";
 }
 
