@@ -8,6 +8,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "timeslice/core/bilinear.h"
+
 namespace timeslice::core {
 
 Validation FlankOptions::validate()
@@ -23,22 +25,6 @@ Validation FlankOptions::validate()
 }
 
 namespace {
-
-/// Bilinear read of a CV_32FC3 image, the border replicated.
-cv::Vec3f sample(const cv::Mat &lab, cv::Point2f q)
-{
-	const float x = std::clamp(q.x, 0.0f, static_cast<float>(lab.cols - 1));
-	const float y = std::clamp(q.y, 0.0f, static_cast<float>(lab.rows - 1));
-	const int x0 = std::min(static_cast<int>(x), lab.cols - 1);
-	const int y0 = std::min(static_cast<int>(y), lab.rows - 1);
-	const int x1 = std::min(x0 + 1, lab.cols - 1);
-	const int y1 = std::min(y0 + 1, lab.rows - 1);
-	const float fx = x - static_cast<float>(x0), fy = y - static_cast<float>(y0);
-	const cv::Vec3f *r0 = lab.ptr<cv::Vec3f>(y0);
-	const cv::Vec3f *r1 = lab.ptr<cv::Vec3f>(y1);
-	return (r0[x0] * (1.0f - fx) + r0[x1] * fx) * (1.0f - fy) +
-	       (r1[x0] * (1.0f - fx) + r1[x1] * fx) * fy;
-}
 
 float labDistance(const float *a, const float *b)
 {
@@ -84,8 +70,10 @@ Result<cv::Mat> computeFlankColours(const cv::Mat &input, const std::vector<Edgl
 		const Edglet &e = edglets[i];
 		const cv::Point2f n(std::cos(e.orientation) * o.offset,
 		                    std::sin(e.orientation) * o.offset);
-		const cv::Vec3f ahead = sample(image, e.position + n);
-		const cv::Vec3f behind = sample(image, e.position - n);
+		const cv::Vec3f ahead =
+		        sampleBilinear<cv::Vec3f>(image, e.position.x + n.x, e.position.y + n.y);
+		const cv::Vec3f behind =
+		        sampleBilinear<cv::Vec3f>(image, e.position.x - n.x, e.position.y - n.y);
 		float *row = lab.ptr<float>(i);
 		for (int c = 0; c < 3; ++c) {
 			row[c] = ahead[c];

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "timeslice/core/flanks.h"
+#include "timeslice/core/spatial_grid.h"
 
 namespace timeslice::core {
 
@@ -147,96 +148,6 @@ public:
 private:
 	std::size_t words_ = 0;
 	std::vector<std::uint64_t> bits_;
-};
-
-/// Uniform grid of B positions with cells of at least the search radius, so
-/// a query visits at most 3x3 cells.
-class Grid
-{
-public:
-	Grid(const std::vector<Edglet> &edglets, float radius)
-	{
-		float minX = 0, minY = 0, maxX = 0, maxY = 0;
-		bool any = false;
-		for (const Edglet &e : edglets) {
-			if (!finite(e.position))
-				continue;
-			if (!any) {
-				minX = maxX = e.position.x;
-				minY = maxY = e.position.y;
-				any = true;
-			}
-			minX = std::min(minX, e.position.x);
-			maxX = std::max(maxX, e.position.x);
-			minY = std::min(minY, e.position.y);
-			maxY = std::max(maxY, e.position.y);
-		}
-		origin_ = { minX, minY };
-		cell_ = radius;
-		// Sparse sets spread far apart would give many empty cells: grow the
-		// cells until there are not many more cells than points.
-		const double limit = 4.0 * static_cast<double>(edglets.size()) + 1024.0;
-		for (;;) {
-			width_ = static_cast<int>((maxX - minX) / cell_) + 1;
-			height_ = static_cast<int>((maxY - minY) / cell_) + 1;
-			if (static_cast<double>(width_) * height_ <= limit)
-				break;
-			cell_ *= 2.0f;
-		}
-		cellStart_.assign(static_cast<std::size_t>(width_) * height_ + 1, 0);
-		std::vector<int> cellOf(edglets.size(), -1);
-		for (std::size_t j = 0; j < edglets.size(); ++j)
-			if (finite(edglets[j].position)) {
-				cellOf[j] = cellIndex(edglets[j].position);
-				++cellStart_[cellOf[j] + 1];
-			}
-		for (std::size_t c = 1; c < cellStart_.size(); ++c)
-			cellStart_[c] += cellStart_[c - 1];
-		items_.resize(cellStart_.back());
-		std::vector<int> fill(cellStart_.begin(), cellStart_.end() - 1);
-		// Filled in index order, so each cell lists its points in index order.
-		for (std::size_t j = 0; j < edglets.size(); ++j)
-			if (cellOf[j] >= 0)
-				items_[fill[cellOf[j]]++] = static_cast<int>(j);
-	}
-
-	/// Calls f(j) for every point in the cells that overlap the square of
-	/// half-side radius around p.
-	template <typename F> void visit(cv::Point2f p, float radius, F &&f) const
-	{
-		const int x0 = std::max(
-		        0, static_cast<int>(std::floor((p.x - radius - origin_.x) / cell_)));
-		const int x1 =
-		        std::min(width_ - 1,
-		                 static_cast<int>(std::floor((p.x + radius - origin_.x) / cell_)));
-		const int y0 = std::max(
-		        0, static_cast<int>(std::floor((p.y - radius - origin_.y) / cell_)));
-		const int y1 =
-		        std::min(height_ - 1,
-		                 static_cast<int>(std::floor((p.y + radius - origin_.y) / cell_)));
-		for (int y = y0; y <= y1; ++y)
-			for (int x = x0; x <= x1; ++x) {
-				const int c = y * width_ + x;
-				for (int k = cellStart_[c]; k < cellStart_[c + 1]; ++k)
-					f(items_[k]);
-			}
-	}
-
-private:
-	int cellIndex(cv::Point2f p) const
-	{
-		const int x =
-		        std::clamp(static_cast<int>((p.x - origin_.x) / cell_), 0, width_ - 1);
-		const int y =
-		        std::clamp(static_cast<int>((p.y - origin_.y) / cell_), 0, height_ - 1);
-		return y * width_ + x;
-	}
-
-	cv::Point2f origin_;
-	float cell_ = 1.0f;
-	int width_ = 1, height_ = 1;
-	std::vector<int> cellStart_;
-	std::vector<int> items_;
 };
 
 /// |S - S'|_2 with OpenCV's vectorised kernel (one call, one thread, so
@@ -393,7 +304,10 @@ Result<AssignmentProblem> buildProblem(const MatchingInput &input, const Matchin
 	        std::max(opts.minSearchRadius,
 	                 static_cast<float>(opts.searchRadius * std::pow(opts.radiusDecay, k)));
 	const float radius2 = radius * radius;
-	const Grid grid(eb, radius);
+	std::vector<cv::Point2f> positionsB(eb.size());
+	std::transform(eb.begin(), eb.end(), positionsB.begin(),
+	               [](const Edglet &e) { return e.position; });
+	const SpatialGrid grid(positionsB, radius);
 	const RegionSignatures sigA(ea, input.constraints, true);
 	const RegionSignatures sigB(eb, input.constraints, false);
 	const std::size_t words = sigA.words();

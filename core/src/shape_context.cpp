@@ -10,6 +10,8 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "timeslice/core/spatial_grid.h"
+
 namespace timeslice::core {
 
 Validation ShapeContextOptions::validate()
@@ -37,67 +39,12 @@ Validation ShapeContextOptions::validate()
 
 namespace {
 
-/// Edglets bucketed into square cells at least outerRadius wide, so the
-/// neighbours of a point lie in its own cell and the eight around it.
-struct Grid {
-	float originX = 0.0f, originY = 0.0f;
-	float cell = 1.0f;
-	int width = 1, height = 1;
-	std::vector<int> start; ///< width * height + 1 offsets into order.
-	std::vector<int> order; ///< Edglet indices, by cell, ascending within a cell.
-
-	int cellX(float x) const { return std::clamp(int((x - originX) / cell), 0, width - 1); }
-	int cellY(float y) const { return std::clamp(int((y - originY) / cell), 0, height - 1); }
-};
-
-Grid buildGrid(const std::vector<Edglet> &edglets, float outerRadius)
-{
-	Grid grid;
-	float minX = edglets[0].position.x, maxX = minX;
-	float minY = edglets[0].position.y, maxY = minY;
-	for (const Edglet &e : edglets) {
-		minX = std::min(minX, e.position.x), maxX = std::max(maxX, e.position.x);
-		minY = std::min(minY, e.position.y), maxY = std::max(maxY, e.position.y);
-	}
-	grid.originX = minX, grid.originY = minY;
-	// Widen the cells if the points are so spread out that the grid would be
-	// much larger than the point set (correct for any cell >= outerRadius).
-	const double limit = 4.0 * static_cast<double>(edglets.size()) + 64.0;
-	double cell = outerRadius;
-	for (;;) {
-		const double w = std::floor((static_cast<double>(maxX) - minX) / cell) + 1.0;
-		const double h = std::floor((static_cast<double>(maxY) - minY) / cell) + 1.0;
-		if (w * h <= limit) {
-			grid.width = static_cast<int>(w), grid.height = static_cast<int>(h);
-			break;
-		}
-		cell *= std::max(1.25, std::sqrt(w * h / limit));
-	}
-	grid.cell = static_cast<float>(cell);
-
-	const size_t cells = static_cast<size_t>(grid.width) * grid.height;
-	std::vector<int> cellOf(edglets.size());
-	grid.start.assign(cells + 1, 0);
-	for (size_t i = 0; i < edglets.size(); ++i) {
-		const cv::Point2f p = edglets[i].position;
-		cellOf[i] = grid.cellY(p.y) * grid.width + grid.cellX(p.x);
-		++grid.start[cellOf[i] + 1];
-	}
-	for (size_t c = 0; c < cells; ++c)
-		grid.start[c + 1] += grid.start[c];
-	grid.order.resize(edglets.size());
-	std::vector<int> fill(grid.start.begin(), grid.start.end() - 1);
-	for (size_t i = 0; i < edglets.size(); ++i)
-		grid.order[fill[cellOf[i]]++] = static_cast<int>(i);
-	return grid;
-}
-
 /// Fills the descriptor rows [begin, end).
 class ShapeContextBody : public cv::ParallelLoopBody
 {
 public:
 	ShapeContextBody(const std::vector<Edglet> &edglets, const ShapeContextOptions &options,
-	                 const Grid &grid, cv::Mat &out, int stripes)
+	                 const SpatialGrid &grid, cv::Mat &out, int stripes)
 	    : edglets_(edglets), options_(options), grid_(grid), out_(out), stripes_(stripes)
 	{
 		// Squared interior ring edges: ring = number of edges <= r^2.
@@ -137,46 +84,37 @@ private:
 			c = std::cos(self.orientation);
 			s = std::sin(self.orientation);
 		}
-		const int cx = grid_.cellX(self.position.x), cy = grid_.cellY(self.position.y);
-		for (int gy = std::max(0, cy - 1); gy <= std::min(grid_.height - 1, cy + 1); ++gy)
-			for (int gx = std::max(0, cx - 1); gx <= std::min(grid_.width - 1, cx + 1);
-			     ++gx) {
-				const int cellIndex = gy * grid_.width + gx;
-				for (int k = grid_.start[cellIndex]; k < grid_.start[cellIndex + 1];
-				     ++k) {
-					const int j = grid_.order[k];
-					if (j == i)
-						continue;
-					const Edglet &other = edglets_[j];
-					float dx = other.position.x - self.position.x;
-					float dy = other.position.y - self.position.y;
-					const float d2 = dx * dx + dy * dy;
-					if (d2 > outer2_)
-						continue;
-					int ring = 0;
-					while (ring < static_cast<int>(ringEdges2_.size()) &&
-					       d2 >= ringEdges2_[ring])
-						++ring;
-					float theta;
-					if (options_.oriented) {
-						// Direction in the edglet's frame, folded into [0,
-						// pi].
-						float u = c * dx + s * dy, v = -s * dx + c * dy;
-						if (v < 0.0f || (v == 0.0f && u < 0.0f))
-							u = -u, v = -v;
-						theta = std::atan2(v, u);
-					} else {
-						theta = std::atan2(dy, dx);
-						if (theta < 0.0f)
-							theta += twoPi;
-					}
-					const int sector =
-					        std::min(angular - 1,
-					                 static_cast<int>(theta * sectorScale_));
-					row[ring * angular + sector] +=
-					        options_.weightByStrength ? other.strength : 1.0f;
-				}
+		grid_.visit(self.position, options_.outerRadius, [&](int j) {
+			if (j == i)
+				return;
+			const Edglet &other = edglets_[j];
+			float dx = other.position.x - self.position.x;
+			float dy = other.position.y - self.position.y;
+			const float d2 = dx * dx + dy * dy;
+			if (d2 > outer2_)
+				return;
+			int ring = 0;
+			while (ring < static_cast<int>(ringEdges2_.size()) &&
+			       d2 >= ringEdges2_[ring])
+				++ring;
+			float theta;
+			if (options_.oriented) {
+				// Direction in the edglet's frame, folded into [0,
+				// pi].
+				float u = c * dx + s * dy, v = -s * dx + c * dy;
+				if (v < 0.0f || (v == 0.0f && u < 0.0f))
+					u = -u, v = -v;
+				theta = std::atan2(v, u);
+			} else {
+				theta = std::atan2(dy, dx);
+				if (theta < 0.0f)
+					theta += twoPi;
 			}
+			const int sector =
+			        std::min(angular - 1, static_cast<int>(theta * sectorScale_));
+			row[ring * angular + sector] +=
+			        options_.weightByStrength ? other.strength : 1.0f;
+		});
 		double sum = 0.0;
 		for (int b = 0; b < out_.cols; ++b)
 			sum += row[b];
@@ -189,7 +127,7 @@ private:
 
 	const std::vector<Edglet> &edglets_;
 	const ShapeContextOptions &options_;
-	const Grid &grid_;
+	const SpatialGrid &grid_;
 	cv::Mat &out_;
 	int stripes_;
 	std::vector<float> ringEdges2_;
@@ -225,7 +163,10 @@ Result<cv::Mat> computeShapeContexts(const std::vector<Edglet> &edglets,
 		        cv::Mat::zeros(static_cast<int>(edglets.size()), checked.size(), CV_32F);
 		if (edglets.empty())
 			return out;
-		const Grid grid = buildGrid(edglets, checked.outerRadius);
+		std::vector<cv::Point2f> positions(edglets.size());
+		std::transform(edglets.begin(), edglets.end(), positions.begin(),
+		               [](const Edglet &e) { return e.position; });
+		const SpatialGrid grid(positions, checked.outerRadius);
 		// A fixed stripe count: each row is computed by one task in a fixed
 		// order, so the result does not depend on the number of threads.
 		const int stripes = static_cast<int>(std::min<size_t>(64, edglets.size()));

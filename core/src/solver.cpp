@@ -12,6 +12,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "timeslice/core/bilinear.h"
+#include "timeslice/core/homography.h"
 #include "timeslice/core/image_io.h"
 
 namespace timeslice::core {
@@ -196,27 +198,12 @@ Result<Prepared> prepare(const cv::Mat &image, const SolverOptions &options,
 	return p;
 }
 
+/// H p in single precision (applyHomography()): (NaN, NaN) where p has no
+/// finite image.
 cv::Point2f apply(const cv::Matx33d &h, cv::Point2f p)
 {
-	const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1.0);
-	if (std::abs(q[2]) < 1e-12)
-		return p;
-	return cv::Point2f(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
+	return cv::Point2f(applyHomography(h, cv::Point2d(p.x, p.y)));
 }
-
-/// Bilinear interpolation weights of a point in an image.
-struct Bilinear {
-	int x0 = 0, y0 = 0;
-	float fx = 0.0f, fy = 0.0f;
-
-	float at(const cv::Mat &m) const
-	{
-		const float *r0 = m.ptr<float>(y0) + x0;
-		const float *r1 = m.ptr<float>(y0 + 1) + x0;
-		return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) +
-		       fy * ((1 - fx) * r1[0] + fx * r1[1]);
-	}
-};
 
 /// Whether \p q lies in [0, cols - 1] x [0, rows - 1] of an image of \p size
 /// (false for a non-finite q).
@@ -226,16 +213,13 @@ bool insideFrame(cv::Size size, cv::Point2f q)
 	       q.y <= static_cast<float>(size.height - 1);
 }
 
-/// The bilinear footprint of \p q in an image of \p size (at least 2x2);
-/// false where q lies outside the frame (insideFrame()).
-bool footprint(cv::Size size, cv::Point2f q, Bilinear &b)
+/// The bilinear tap of \p q in an image of \p size; false where q lies
+/// outside the frame (insideFrame()), so that no border is replicated.
+bool footprint(cv::Size size, cv::Point2f q, BilinearTap &b)
 {
 	if (!insideFrame(size, q))
 		return false;
-	b.x0 = std::min(static_cast<int>(q.x), size.width - 2);
-	b.y0 = std::min(static_cast<int>(q.y), size.height - 2);
-	b.fx = q.x - b.x0;
-	b.fy = q.y - b.y0;
+	b = bilinearTap(size, q.x, q.y);
 	return true;
 }
 
@@ -243,19 +227,22 @@ bool footprint(cv::Size size, cv::Point2f q, Bilinear &b)
 /// that H maps inside B; the truncation where it maps none inside. A sample
 /// that leaves B's frame is no evidence against H: charged as a misfit, it
 /// made the true motion of a segment at the border, where content leaves
-/// the view, cost more than any wrong motion that stays in the frame.
+/// the view, cost more than any wrong motion that stays in the frame. A
+/// sample with no finite image under H (applyHomography()) is no evidence
+/// either.
 float photometricCost(const cv::Mat &greyA, const cv::Mat &greyB,
                       const std::vector<cv::Point> &samples, const cv::Matx33d &h, float truncation)
 {
 	double sum = 0.0;
 	size_t inside = 0;
-	Bilinear b;
+	BilinearTap b;
 	for (const cv::Point &p : samples) {
 		const cv::Point2f q =
 		        apply(h, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)));
 		if (!footprint(greyB.size(), q, b))
 			continue;
-		sum += std::min(truncation, std::abs(greyA.at<float>(p) - b.at(greyB)));
+		sum += std::min(truncation,
+		                std::abs(greyA.at<float>(p) - sampleBilinear<float>(greyB, b)));
 		++inside;
 	}
 	return inside == 0 ? truncation : static_cast<float>(sum / inside);
@@ -342,7 +329,7 @@ cv::Matx33d refineAffine(const Prepared &from, const Prepared &to,
 	cv::Vec6d theta(h(0, 0), h(0, 1), h(0, 0) * c.x + h(0, 1) * c.y + h(0, 2), h(1, 0), h(1, 1),
 	                h(1, 0) * c.x + h(1, 1) * c.y + h(1, 2));
 	const double k = options.photometricHuber;
-	Bilinear b;
+	BilinearTap b;
 	for (int it = 0; it < options.photometricRefinement; ++it) {
 		cv::Matx66d normal = cv::Matx66d::zeros();
 		cv::Vec6d gradient(0, 0, 0, 0, 0, 0);
@@ -354,8 +341,10 @@ cv::Matx33d refineAffine(const Prepared &from, const Prepared &to,
 			        static_cast<float>(theta[3] * dx + theta[4] * dy + theta[5]));
 			if (!footprint(to.greyF.size(), q, b))
 				continue;
-			const double r = b.at(to.greyF) - from.greyF.at<float>(p);
-			const double gx = b.at(to.gradX), gy = b.at(to.gradY);
+			const double r =
+			        sampleBilinear<float>(to.greyF, b) - from.greyF.at<float>(p);
+			const double gx = sampleBilinear<float>(to.gradX, b),
+			             gy = sampleBilinear<float>(to.gradY, b);
 			const double w = std::abs(r) <= k ? 1.0 : k / std::abs(r);
 			const cv::Vec6d j(gx * dx, gx * dy, gx, gy * dx, gy * dy, gy);
 			normal += w * j * j.t();
@@ -547,7 +536,10 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 			const int seg =
 			        from.segmentation.labels.at<int>(cvRound(p.y), cvRound(p.x));
 			const Translet &t = translets.translets[translets.transletOfSegment[seg]];
-			input.predictedInB[i] = t.valid ? apply(t.bFromA, p) : p;
+			// A point with no finite image under its translet (applyHomography())
+			// keeps its position, as one under an invalid translet does.
+			const cv::Point2f q = t.valid ? apply(t.bFromA, p) : p;
+			input.predictedInB[i] = std::isfinite(q.x) && std::isfinite(q.y) ? q : p;
 		}
 	}
 	*transletsOut = static_cast<int>(translets.translets.size());

@@ -13,6 +13,8 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "timeslice/core/homography.h"
+
 namespace timeslice::core {
 
 Validation TransletOptions::validate()
@@ -105,14 +107,6 @@ uint64_t rngState(unsigned seed, uint64_t a, uint64_t b)
 	return s ? s : 0x853c49e6748fea9bull;
 }
 
-cv::Point2d apply(const cv::Matx33d &h, cv::Point2d p)
-{
-	const double x = h(0, 0) * p.x + h(0, 1) * p.y + h(0, 2);
-	const double y = h(1, 0) * p.x + h(1, 1) * p.y + h(1, 2);
-	const double w = h(2, 0) * p.x + h(2, 1) * p.y + h(2, 2);
-	return { x / w, y / w };
-}
-
 /// Axis-aligned bounding box of a support, pixel centres inclusive.
 struct Box {
 	int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
@@ -170,7 +164,7 @@ bool plausible(const cv::Matx33d &h, const Box &box, double maxScale)
 			const double w = h(2, 0) * x + h(2, 1) * y + h(2, 2);
 			if (!(w > 1e-9))
 				return false;
-			const cv::Point2d q = apply(h, { x, y });
+			const cv::Point2d q = applyHomography(h, { x, y });
 			const cv::Matx22d jac(
 			        (h(0, 0) - q.x * h(2, 0)) / w, (h(0, 1) - q.x * h(2, 1)) / w,
 			        (h(1, 0) - q.y * h(2, 0)) / w, (h(1, 1) - q.y * h(2, 1)) / w);
@@ -225,7 +219,7 @@ std::vector<int> inliersOf(const cv::Matx33d &h, const std::vector<int> &edglets
 	std::vector<int> inliers;
 	const double t2 = threshold * threshold;
 	for (int e : edglets) {
-		const cv::Point2d q = apply(h, pointsA[e]);
+		const cv::Point2d q = applyHomography(h, cv::Point2d(pointsA[e]));
 		const double dx = q.x - pointsB[e].x, dy = q.y - pointsB[e].y;
 		if (dx * dx + dy * dy <= t2)
 			inliers.push_back(e);
@@ -489,7 +483,8 @@ double dissimilarity(const Translet &t1, const Translet &t2,
 		const size_t samples = std::min(count, kDissimilaritySamples);
 		for (size_t k = 0; k < samples; ++k) {
 			const cv::Point2d p = pointsA[t->inliers[k * count / samples]];
-			const cv::Point2d d = apply(t1.bFromA, p) - apply(t2.bFromA, p);
+			const cv::Point2d d =
+			        applyHomography(t1.bFromA, p) - applyHomography(t2.bFromA, p);
 			sum += std::sqrt(d.x * d.x + d.y * d.y);
 			++n;
 		}

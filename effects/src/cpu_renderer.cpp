@@ -13,6 +13,10 @@
 #include <string>
 #include <utility>
 
+#include "timeslice/core/bilinear.h"
+#include "timeslice/core/divergence.h"
+#include "timeslice/effects/confidence.h"
+
 /*
  * CPU reference of the interpolation renderer (seed paper ch. 5).
  *
@@ -159,12 +163,10 @@ inline int64_t ceilPixel(int64_t v)
 	return (v + kSubpixelOne - 1) >> kSubpixelBits;
 }
 
-/// Eq. 5.3 from the central differences du = u(x+r) - u(x-r) and
-/// dv = v(y+r) - v(y-r); invTwoR = 1 / (2r). Shared by connectedness() and the
-/// mesh so that both give the same bits.
-inline float connectednessOf(float du, float dv, float invTwoR)
+/// Eq. 5.3 from the divergence (core::divergenceAt()). Shared by
+/// connectedness() and the mesh so that both give the same bits.
+inline float connectednessOf(float div)
 {
-	const float div = du * invTwoR + dv * invTwoR;
 	const float value = 1.0f - div * div;
 	// A non-finite divergence (NaN or inf input) means no reliable mesh.
 	return std::isfinite(value) ? std::clamp(value, 0.0f, 1.0f) : 0.0f;
@@ -260,27 +262,25 @@ void buildMesh(const LayerInput &layer, const RenderOptions &options, Mesh &mesh
 	// copying its nearest interior vertex. Reads only interior du, dv, which
 	// this pass does not write.
 	const int r = options.connectednessRadius;
-	const float invTwoR = 1.0f / float(2 * r);
 	const float floorC = options.minConnectedness;
+	// The scaled interior displacement (du, dv) at field pixel (x, y).
+	const auto interior = [vertices, cols](int x, int y) {
+		const Vertex &v = vertices[std::size_t(y + 1) * cols + 1 + x];
+		return cv::Vec2f(v.du, v.dv);
+	};
 	cv::parallel_for_(cv::Range(0, mesh.rows), [&](const cv::Range &range) {
 		for (int vy = range.start; vy < range.end; ++vy) {
 			const int sy = std::clamp(vy - 1, 0, height - 1);
 			const auto *f = layer.field.ptr<cv::Vec2f>(sy);
 			const Vertex *src = vertices + std::size_t(sy + 1) * cols + 1;
-			const Vertex *up =
-			        vertices + std::size_t(std::max(sy - r, 0) + 1) * cols + 1;
-			const Vertex *down =
-			        vertices + std::size_t(std::min(sy + r, height - 1) + 1) * cols + 1;
 			Vertex *row = vertices + std::size_t(vy) * cols;
 			const bool ringRow = vy == 0 || vy == mesh.rows - 1;
 			for (int vx = 0; vx < cols; ++vx) {
 				const int sx = std::clamp(vx - 1, 0, width - 1);
 				const float u = src[sx].du;
 				const float v = src[sx].dv;
-				const float c =
-				        connectednessOf(src[std::min(sx + r, width - 1)].du -
-				                                src[std::max(sx - r, 0)].du,
-				                        down[sx].dv - up[sx].dv, invTwoR);
+				const float c = connectednessOf(
+				        core::divergenceAt(interior, sx, sy, { width, height }, r));
 				const bool bad = layer.allowInvalid && !(std::isfinite(f[sx][0]) &&
 				                                         std::isfinite(f[sx][1]));
 				Vertex &out = row[vx];
@@ -461,29 +461,6 @@ private:
 	int rowEnd_;
 };
 
-/// Bilinear sample of a CV_8UC3 image at (x, y), clamped to the image.
-inline cv::Vec3f sampleBilinear(const cv::Mat &image, float x, float y)
-{
-	x = std::clamp(x, 0.0f, float(image.cols - 1));
-	y = std::clamp(y, 0.0f, float(image.rows - 1));
-	const int x0 = int(x); // x >= 0: truncation is floor
-	const int y0 = int(y);
-	const float fx = x - float(x0);
-	const float fy = y - float(y0);
-	const int x1 = std::min(x0 + 1, image.cols - 1);
-	const int y1 = std::min(y0 + 1, image.rows - 1);
-	const uint8_t *r0 = image.ptr<uint8_t>(y0);
-	const uint8_t *r1 = image.ptr<uint8_t>(y1);
-	cv::Vec3f out;
-	for (int k = 0; k < 3; ++k) {
-		const float top = (1.0f - fx) * float(r0[3 * x0 + k]) + fx * float(r0[3 * x1 + k]);
-		const float bottom =
-		        (1.0f - fx) * float(r1[3 * x0 + k]) + fx * float(r1[3 * x1 + k]);
-		out[k] = (1.0f - fy) * top + fy * bottom;
-	}
-	return out;
-}
-
 cv::Mat render(std::span<const LayerInput> layers, const RenderOptions &options)
 {
 	const int width = layers.front().image.cols;
@@ -531,8 +508,8 @@ cv::Mat render(std::span<const LayerInput> layers, const RenderOptions &options)
 						continue;
 					const float wc = w * f.conn;
 					if (wc > 0.0f) {
-						acc[p].num += wc * sampleBilinear(layer.image, f.sx,
-						                                  f.sy);
+						acc[p].num += wc * core::sampleBilinear<cv::Vec3b>(
+						                           layer.image, f.sx, f.sy);
 						acc[p].den += wc;
 					}
 					if (!options.feather || marks[p])
@@ -628,18 +605,12 @@ cv::Mat connectedness(const cv::Mat &displacement, int radius)
 	const int width = displacement.cols;
 	const int height = displacement.rows;
 	cv::Mat out(height, width, CV_32F);
-	const float invTwoR = 1.0f / float(2 * radius);
 	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
 		for (int y = range.start; y < range.end; ++y) {
-			const auto *row = displacement.ptr<cv::Vec2f>(y);
-			const auto *up = displacement.ptr<cv::Vec2f>(std::max(y - radius, 0));
-			const auto *down =
-			        displacement.ptr<cv::Vec2f>(std::min(y + radius, height - 1));
 			float *c = out.ptr<float>(y);
 			for (int x = 0; x < width; ++x)
-				c[x] = connectednessOf(row[std::min(x + radius, width - 1)][0] -
-				                               row[std::max(x - radius, 0)][0],
-				                       down[x][1] - up[x][1], invTwoR);
+				c[x] = connectednessOf(
+				        core::divergenceAt(displacement, x, y, radius));
 		}
 	});
 	return out;
@@ -748,16 +719,11 @@ core::Result<cv::Mat> interpolatePair(const cv::Mat &a, const cv::Mat &b, const 
 				               describe(*mask));
 		// Pixels without a consistent correspondence (occluded or unsure)
 		// keep a small share, so they still show where nothing else covers.
-		auto confidenceOf = [&](const cv::Mat &mask) {
-			cv::Mat c;
-			if (!mask.empty())
-				mask.convertTo(c, CV_32F, (1.0 - options.invalidConfidence) / 255.0,
-				               options.invalidConfidence);
-			return c;
-		};
 		const LayerInput inputs[] = {
-			{ a, flowAToB, alpha, 1.0f - alpha, true, confidenceOf(validA) },
-			{ b, flowBToA, 1.0f - alpha, alpha, true, confidenceOf(validB) },
+			{ a, flowAToB, alpha, 1.0f - alpha, true,
+			  confidenceFromValidity(validA, options.invalidConfidence) },
+			{ b, flowBToA, 1.0f - alpha, alpha, true,
+			  confidenceFromValidity(validB, options.invalidConfidence) },
 		};
 		return render(inputs, options);
 	} catch (const cv::Exception &e) {

@@ -16,6 +16,7 @@
 
 #include "gl_mesh.h"
 #include "shader_sources.h"
+#include "timeslice/core/divergence.h"
 
 /*
  * GPU implementation of the rules at the top of cpu_renderer.cpp. Each
@@ -590,15 +591,13 @@ namespace {
 
 /// (u, v, div, confidence) per pixel into \p packed (CV_32FC4 of \p size,
 /// its memory reused when it has that already): the field, its divergence
-/// with central differences at +-radius (indices clamped, as
-/// cpu_renderer.cpp), and the confidence of the image it starts from (empty
-/// = 1). An empty field is no motion.
+/// at +-radius (core::divergenceAt(), as cpu_renderer.cpp), and the confidence of the image it
+/// starts from (empty = 1). An empty field is no motion.
 void packField(const cv::Mat &field, const cv::Mat &confidence, int radius, cv::Size size,
                cv::Mat &packed)
 {
 	const int width = size.width, height = size.height;
 	packed.create(size, CV_32FC4);
-	const float invTwoR = 1.0f / float(2 * radius);
 	cv::parallel_for_(cv::Range(0, height), [&](const cv::Range &range) {
 		for (int y = range.start; y < range.end; ++y) {
 			const float *conf = confidence.empty() ? nullptr : confidence.ptr<float>(y);
@@ -609,16 +608,10 @@ void packField(const cv::Mat &field, const cv::Mat &confidence, int radius, cv::
 				continue;
 			}
 			const auto *row = field.ptr<cv::Vec2f>(y);
-			const auto *up = field.ptr<cv::Vec2f>(std::max(y - radius, 0));
-			const auto *down = field.ptr<cv::Vec2f>(std::min(y + radius, height - 1));
-			for (int x = 0; x < width; ++x) {
-				const float du = row[std::min(x + radius, width - 1)][0] -
-				                 row[std::max(x - radius, 0)][0];
-				const float dv = down[x][1] - up[x][1];
-				out[x] =
-				        cv::Vec4f(row[x][0], row[x][1], du * invTwoR + dv * invTwoR,
-				                  conf ? conf[x] : 1.0f);
-			}
+			for (int x = 0; x < width; ++x)
+				out[x] = cv::Vec4f(row[x][0], row[x][1],
+				                   core::divergenceAt(field, x, y, radius),
+				                   conf ? conf[x] : 1.0f);
 		}
 	});
 }

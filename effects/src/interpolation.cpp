@@ -8,6 +8,8 @@
 #include <string>
 #include <utility>
 
+#include "timeslice/effects/confidence.h"
+
 namespace timeslice::effects {
 namespace {
 
@@ -183,11 +185,10 @@ core::Result<BlendInput> pairInput(const cv::Mat &a, const cv::Mat &b, const cv:
 				return invalid("pair: validity mask " + std::to_string(i) +
 				               " must be CV_8UC1 of the image size, got " +
 				               describe(mask));
-			cv::Mat confidence(a.size(), CV_32F, cv::Scalar(1.0));
-			if (!mask.empty())
-				mask.convertTo(confidence, CV_32F,
-				               (1.0 - options.invalidConfidence) / 255.0,
-				               options.invalidConfidence);
+			cv::Mat confidence =
+			        confidenceFromValidity(mask, options.invalidConfidence);
+			if (confidence.empty())
+				confidence = cv::Mat(a.size(), CV_32F, cv::Scalar(1.0));
 			cv::Mat field = flow.clone();
 			for (int y = 0; y < field.rows; ++y) {
 				auto *f = field.ptr<cv::Vec2f>(y);

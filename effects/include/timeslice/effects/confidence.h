@@ -1,0 +1,23 @@
+// SPDX-License-Identifier: Apache-2.0
+// Copyright (C) 2026 The Timeslice authors
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace timeslice::effects {
+
+/// \brief The renderer's per-pixel confidence from a solver validity mask.
+///
+/// c = invalidConfidence + (1 - invalidConfidence) * valid / 255: 1 where the
+/// correspondence is consistent (255), \p invalidConfidence where it is
+/// occluded or unsure (0), so that such a pixel keeps a small share and still
+/// shows where nothing else covers it. interpolatePair() and pairInput() both
+/// convert their masks with this.
+/// \param[in] valid CV_8UC1 (255 = valid, 0 = invalid), or empty.
+/// \param[in] invalidConfidence The confidence of an invalid pixel, in [0, 1]
+///            (RenderOptions::invalidConfidence).
+/// \return CV_32FC1 of the mask's size; empty where \p valid is empty (all
+///         valid: the renderer reads an empty confidence as 1).
+cv::Mat confidenceFromValidity(const cv::Mat &valid, float invalidConfidence);
+
+} // namespace timeslice::effects
