@@ -3,9 +3,7 @@
 #include "timeslice/effects/cpu_renderer.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -505,28 +503,31 @@ TEST(CpuRenderer, OutputDoesNotDependOnTheThreadCount)
 	EXPECT_EQ(maxAbsDiff(outs[0], outs[2]), 0.0);
 }
 
-// Prints (does not assert) the time of one 960x540 interpolation on 2 threads.
-TEST(CpuRenderer, ReportsTimeAt960x540)
+// Its speed is measured by bench/render_bench.cpp (960x540 and larger), not
+// here: at this size the image spans many row bands and quad segments.
+TEST(CpuRenderer, EvenTranslationGivesTheExactHalfwayShiftAt960x540)
 {
 	const cv::Size size(960, 540);
-	const cv::Mat a = texturedImage(size, 23);
-	const cv::Mat b = texturedImage(size, 24);
-	const cv::Mat fab = realisticField(size, 25, 8.0f);
-	const cv::Mat fba = realisticField(size, 26, 8.0f);
+	const cv::Mat big = texturedImage(cv::Size(990, 560), 23, 40);
+	// b(x, y) = a(x - 8, y - 4): halfway, both layers read a(p - (4, 2)) at
+	// integer positions, so the blend is that pixel exactly.
+	const cv::Mat a = big(cv::Rect(12, 8, 960, 540)).clone();
+	const cv::Mat b = big(cv::Rect(4, 4, 960, 540)).clone();
+	const cv::Mat fab = constantField(size, 8, 4), fba = constantField(size, -8, -4);
 	const int threads = cv::getNumThreads();
 	cv::setNumThreads(2);
-	std::vector<double> ms;
-	for (int i = 0; i < 7; ++i) {
-		const auto start = std::chrono::steady_clock::now();
-		auto out = interpolatePair(a, b, fab, fba, 0.5f);
-		const auto stop = std::chrono::steady_clock::now();
-		ASSERT_TRUE(out.has_value()) << out.error().message;
-		ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
-	}
+	auto two = interpolatePair(a, b, fab, fba, 0.5f);
+	cv::setNumThreads(1);
+	auto one = interpolatePair(a, b, fab, fba, 0.5f);
 	cv::setNumThreads(threads);
-	std::sort(ms.begin(), ms.end());
-	std::printf("interpolatePair 960x540, 2 threads: median %.1f ms, min %.1f ms\n", ms[3],
-	            ms[0]);
+	ASSERT_TRUE(two.has_value()) << two.error().message;
+	ASSERT_TRUE(one.has_value()) << one.error().message;
+	const cv::Mat reference = big(cv::Rect(8, 6, 960, 540));
+	const cv::Rect interior(16, 16, size.width - 32, size.height - 32);
+	EXPECT_EQ(maxAbsDiff((*two)(interior), reference(interior)), 0.0);
+	EXPECT_EQ(maxAbsDiff(*one, *two), 0.0);
+	// The unshifted blend is a different picture: the test can tell.
+	EXPECT_GT(maxAbsDiff(linearBlend(a, b, 0.5)(interior), reference(interior)), 50.0);
 }
 
 } // namespace

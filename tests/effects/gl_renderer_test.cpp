@@ -106,8 +106,10 @@ TEST_F(GlTest, ExactMeshMatchesTheCpuReferenceOnSyntheticLayers)
 	ASSERT_TRUE(out.has_value()) << out.error().message;
 	const Difference d = compare(*cpu, *out);
 	std::printf("exact: mean %.4f p99 %.0f max %.0f\n", d.mean, d.p99, d.max);
-	EXPECT_LT(d.mean, 1.0);
-	EXPECT_LT(d.p99, 4.0);
+	// README's tolerance for the GL renderer against the CPU reference.
+	EXPECT_LE(d.mean, 0.02);
+	EXPECT_LE(d.p99, 1.0);
+	EXPECT_LE(d.max, 2.0);
 
 	GlRendererOptions simplified;
 	auto gl2 = renderer(simplified);
@@ -177,8 +179,13 @@ TEST_F(GlTest, RealPairWithSolvedFieldsAgreesWithTheCpuReference)
 			            options.meshTolerance, alpha, d.mean, d.p99, d.max,
 			            gl->triangleCount(0), gl->triangleCount(1),
 			            2 * (pair->a.cols + 1) * (pair->a.rows + 1));
-			EXPECT_LT(d.mean, 1.0) << "alpha " << alpha;
-			EXPECT_LT(d.p99, 4.0) << "alpha " << alpha;
+			// README's tolerances: the simplified mesh about 0.02 on average
+			// (at most 0.025), the full mesh at most 0.02; both at most 1 at
+			// the 99th percentile and 2 anywhere.
+			const double meanBound = options.meshTolerance > 0.0f ? 0.025 : 0.02;
+			EXPECT_LE(d.mean, meanBound) << "alpha " << alpha;
+			EXPECT_LE(d.p99, 1.0) << "alpha " << alpha;
+			EXPECT_LE(d.max, 2.0) << "alpha " << alpha;
 		}
 	}
 }

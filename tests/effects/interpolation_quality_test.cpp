@@ -4,6 +4,9 @@
 // Interpolation quality on real footage with ground truth (Middlebury's
 // held-out middle frames), solver and CPU renderer together. Needs the
 // evaluation data ($TIMESLICE_DATA); skips, saying so, without it.
+#include <filesystem>
+#include <utility>
+
 #include <gtest/gtest.h>
 
 #include "test_support.h"
@@ -20,24 +23,33 @@ struct Triplet {
 	cv::Mat a, b, truth;
 };
 
-Triplet load(const std::filesystem::path &dir)
+/// Reads the triplet in \p dir into \p t; a frame that cannot be read fails
+/// the test.
+void load(const std::filesystem::path &dir, Triplet &t)
 {
-	Triplet t;
-	t.a = core::readImage(dir / "frame10.png").value();
-	t.b = core::readImage(dir / "frame11.png").value();
-	t.truth = core::readImage(dir / "frame10i11.png").value();
-	return t;
+	const std::pair<const char *, cv::Mat *> frames[] = { { "frame10.png", &t.a },
+		                                              { "frame11.png", &t.b },
+		                                              { "frame10i11.png", &t.truth } };
+	for (const auto &[name, image] : frames) {
+		auto read = core::readImage(dir / name);
+		ASSERT_TRUE(read.has_value()) << read.error().message;
+		*image = std::move(*read);
+	}
 }
 
-double psnrOf(core::Preset preset, const Triplet &t)
+/// The PSNR against the ground truth of the middle frame that \p preset's
+/// fields and the CPU renderer give, into \p psnr; a solve or render that
+/// fails fails the test.
+void psnrOf(core::Preset preset, const Triplet &t, double &psnr)
 {
 	auto solver = core::CorrespondenceSolver::create(core::SolverOptions::forPreset(preset));
+	ASSERT_TRUE(solver.has_value()) << solver.error().message;
 	auto fields = (*solver)->solve(t.a, t.b);
-	EXPECT_TRUE(fields.has_value());
+	ASSERT_TRUE(fields.has_value()) << fields.error().message;
 	auto frame = effects::interpolatePair(t.a, t.b, fields->flowAToB, fields->flowBToA,
 	                                      fields->validA, fields->validB, 0.5f);
-	EXPECT_TRUE(frame.has_value());
-	return core::psnr(*frame, t.truth);
+	ASSERT_TRUE(frame.has_value()) << frame.error().message;
+	psnr = core::psnr(*frame, t.truth);
 }
 
 class MiddleburyQuality : public ::testing::TestWithParam<const char *>
@@ -52,13 +64,15 @@ TEST_P(MiddleburyQuality, SolversBeatBlendingAndHybridMatchesDenseFlow)
 	const auto dir = data / "middlebury-other" / GetParam();
 	if (data.empty() || !std::filesystem::exists(dir / "frame10i11.png"))
 		GTEST_SKIP() << "evaluation data not found (set TIMESLICE_DATA): " << dir;
-	const Triplet t = load(dir);
+	Triplet t;
+	ASSERT_NO_FATAL_FAILURE(load(dir, t));
 	cv::Mat blend;
 	cv::addWeighted(t.a, 0.5, t.b, 0.5, 0.0, blend);
 	const double blendPsnr = core::psnr(blend, t.truth);
-	const double perceptual = psnrOf(core::Preset::Perceptual, t);
-	const double hybrid = psnrOf(core::Preset::Hybrid, t);
-	const double flow = psnrOf(core::Preset::Flow, t);
+	double perceptual = 0.0, hybrid = 0.0, flow = 0.0;
+	ASSERT_NO_FATAL_FAILURE(psnrOf(core::Preset::Perceptual, t, perceptual));
+	ASSERT_NO_FATAL_FAILURE(psnrOf(core::Preset::Hybrid, t, hybrid));
+	ASSERT_NO_FATAL_FAILURE(psnrOf(core::Preset::Flow, t, flow));
 	RecordProperty("blend", std::to_string(blendPsnr));
 	RecordProperty("perceptual", std::to_string(perceptual));
 	RecordProperty("hybrid", std::to_string(hybrid));
