@@ -30,13 +30,18 @@ struct EdgletOptions {
 	int paletteSize = 12;
 	/// Ground-distance scale gamma of d(i,j) = 1 - exp(-|ci - cj| / gamma), Lab units.
 	double groundDistanceScale = 14.0;
-	/// tau is chosen so that the number of edglets after non-maximum
-	/// suppression lies in [minEdglets, maxEdglets], aiming at targetEdglets.
+	/// tau keeps the strongest targetEdglets of the pixels that survive
+	/// non-maximum suppression at or above minStrength (equal strengths by
+	/// pixel index), or all of them where fewer survive: the count is at most
+	/// targetEdglets and has no lower bound. minEdglets and maxEdglets only
+	/// bound targetEdglets (validate() wants minEdglets <= targetEdglets <=
+	/// maxEdglets); the solver's coarser pyramid levels ask for half of
+	/// targetEdglets, and no fewer than half of minEdglets.
 	int minEdglets = 2000;
 	int maxEdglets = 20000;
 	int targetEdglets = 8000;
 	/// Absolute floor on tau: weaker responses are never edglets, so uniform
-	/// images give none even if that is below minEdglets.
+	/// images give none.
 	double minStrength = 0.05;
 	/// Seed of the palette's k-means initialisation.
 	unsigned seed = 1;
@@ -66,7 +71,8 @@ struct CompassResponse {
 struct EdgletSet {
 	std::vector<Edglet> edglets; ///< Row-major order of their pixels.
 	CompassResponse response; ///< The dense response they were taken from.
-	float threshold = 0.0f; ///< The tau that was applied.
+	float threshold =
+	        0.0f; ///< The tau that was applied (minStrength where all survivors were kept).
 };
 
 /// \brief Earth mover's distance between two histograms of equal mass.
@@ -89,7 +95,8 @@ Result<double> earthMoversDistance(std::span<const float> a, std::span<const flo
 /// \retval ErrorCode::InvalidArgument Empty or not CV_8UC3, or invalid options.
 Result<CompassResponse> compassOperator(const cv::Mat &bgr, const EdgletOptions &options);
 
-/// \brief Compass operator, non-maximum suppression along the normal, and tau.
+/// \brief Compass operator, non-maximum suppression along the normal, and tau
+/// (the strongest EdgletOptions::targetEdglets survivors at or above minStrength).
 /// \context Deterministic for a given image and options, whatever the thread count.
 Result<EdgletSet> detectEdglets(const cv::Mat &bgr, const EdgletOptions &options);
 

@@ -23,7 +23,12 @@ namespace timeslice::core {
 
 /// \brief Solver presets.
 enum class Preset {
-	Perceptual, ///< The seed paper's chapter 4 as written.
+	/// The seed paper's chapter 4 (edglets, superpixels, shape contexts,
+	/// auction matching, RANSAC translets, merging, diffusion), with the
+	/// departures README lists under "Where perceptual goes beyond the
+	/// paper": coarse to fine, flank colours, photometric verification and
+	/// refinement, motion that leaves the frame, diffusion once.
+	Perceptual,
 	Hybrid, ///< Perceptual fused with dense flow, then variational refinement.
 	Flow, ///< OpenCV DIS optical flow: baseline and fallback.
 };

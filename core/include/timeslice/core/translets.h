@@ -80,9 +80,12 @@ struct TransletSet {
 /// Too few matches for options.model fall back to simpler models in turn
 /// (perspective -> affine -> similarity -> translation by the median
 /// displacement); a model is tried only with more matches than its minimal
-/// sample. Transforms that are non-finite, reflect, or scale by less than 0.2
-/// or more than 5 on the segment's bounding box are rejected; a translet with fewer
-/// than minInliers inliers under every model is invalid.
+/// sample. Transforms that are non-finite, send a point of the segment's
+/// bounding box to infinity, reflect, or scale by less than
+/// 1 / options.maxScaleChange or more than options.maxScaleChange (the
+/// singular values of the Jacobian at the box's corners; 0.5 and 2 by
+/// default) are rejected; a translet with fewer than minInliers inliers under
+/// every model is invalid.
 /// \retval ErrorCode::InvalidArgument Sizes disagree, an index is out of
 /// range, or the options are invalid.
 /// \context Deterministic for a given seed, whatever the thread count.
