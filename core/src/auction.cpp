@@ -58,7 +58,7 @@ Result<void> AssignmentProblem::check() const
 	return {};
 }
 
-Validation AuctionOptions::validate()
+Validation AuctionOptions::validate() const
 {
 	Validation v;
 	if (!(std::isfinite(costResolution) && costResolution > 0.0)) {
@@ -355,7 +355,7 @@ private:
 
 Result<Assignment> solveAuction(const AssignmentProblem &problem, const AuctionOptions &options)
 {
-	AuctionOptions opts = options;
+	const AuctionOptions &opts = options;
 	if (const Validation v = opts.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument, "AuctionOptions: " + v.message);
 	if (auto r = problem.check(); !r)

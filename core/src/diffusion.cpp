@@ -10,7 +10,7 @@
 
 namespace timeslice::core {
 
-Validation DiffusionOptions::validate()
+Validation DiffusionOptions::validate() const
 {
 	Validation v;
 	auto invalid = [&v](const std::string &what) {
@@ -360,7 +360,7 @@ Result<cv::Mat> diffuseField(const cv::Mat &flow, const cv::Mat &image, const cv
                              const cv::Mat &known, const DiffusionOptions &options)
 {
 	try {
-		DiffusionOptions opts = options;
+		const DiffusionOptions &opts = options;
 		const Validation validation = opts.validate();
 		if (!validation.ok())
 			return makeError(ErrorCode::InvalidArgument,

@@ -795,7 +795,7 @@ CompassResponse runCompass(const cv::Mat &bgr, const EdgletOptions &options)
 
 } // namespace
 
-Validation EdgletOptions::validate()
+Validation EdgletOptions::validate() const
 {
 	std::string message;
 	auto fail = [&](const std::string &text) {

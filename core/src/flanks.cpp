@@ -12,7 +12,7 @@
 
 namespace timeslice::core {
 
-Validation FlankOptions::validate()
+Validation FlankOptions::validate() const
 {
 	std::string message;
 	if (!(std::isfinite(offset) && offset > 0.0f && offset <= 16.0f))
@@ -37,7 +37,7 @@ float labDistance(const float *a, const float *b)
 Result<cv::Mat> computeFlankColours(const cv::Mat &input, const std::vector<Edglet> &edglets,
                                     const FlankOptions &options)
 {
-	FlankOptions o = options;
+	const FlankOptions &o = options;
 	if (const Validation v = o.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument, "computeFlankColours: " + v.message);
 	if (input.empty() || (input.type() != CV_8UC3 && input.type() != CV_32FC3))

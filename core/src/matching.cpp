@@ -19,7 +19,7 @@
 
 namespace timeslice::core {
 
-Validation MatchingOptions::validate()
+Validation MatchingOptions::validate() const
 {
 	Validation v;
 	auto bad = [&](const char *what) {
@@ -279,7 +279,7 @@ constexpr int kRowsPerStripe = 256;
 
 Result<AssignmentProblem> buildProblem(const MatchingInput &input, const MatchingOptions &options)
 {
-	MatchingOptions opts = options;
+	const MatchingOptions &opts = options;
 	if (const Validation v = opts.validate(); !v.ok())
 		return invalidArgument("invalid MatchingOptions: " + v.message);
 	if (auto r = checkInput(input); !r)

@@ -14,7 +14,7 @@
 
 namespace timeslice::core {
 
-Validation ShapeContextOptions::validate()
+Validation ShapeContextOptions::validate() const
 {
 	std::string message;
 	auto fail = [&message](const std::string &what) {
@@ -140,15 +140,14 @@ private:
 Result<cv::Mat> computeShapeContexts(const std::vector<Edglet> &edglets,
                                      const ShapeContextOptions &options)
 {
-	ShapeContextOptions checked = options;
-	if (const Validation v = checked.validate(); !v.ok())
+	if (const Validation v = options.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument, "computeShapeContexts: " + v.message);
 	for (size_t i = 0; i < edglets.size(); ++i) {
 		const Edglet &e = edglets[i];
 		bool ok = std::isfinite(e.position.x) && std::isfinite(e.position.y);
-		if (checked.oriented)
+		if (options.oriented)
 			ok = ok && std::isfinite(e.orientation);
-		if (checked.weightByStrength)
+		if (options.weightByStrength)
 			ok = ok && std::isfinite(e.strength) && e.strength >= 0.0f;
 		if (!ok)
 			return makeError(
@@ -160,17 +159,17 @@ Result<cv::Mat> computeShapeContexts(const std::vector<Edglet> &edglets,
 
 	try {
 		cv::Mat out =
-		        cv::Mat::zeros(static_cast<int>(edglets.size()), checked.size(), CV_32F);
+		        cv::Mat::zeros(static_cast<int>(edglets.size()), options.size(), CV_32F);
 		if (edglets.empty())
 			return out;
 		std::vector<cv::Point2f> positions(edglets.size());
 		std::transform(edglets.begin(), edglets.end(), positions.begin(),
 		               [](const Edglet &e) { return e.position; });
-		const SpatialGrid grid(positions, checked.outerRadius);
+		const SpatialGrid grid(positions, options.outerRadius);
 		// A fixed stripe count: each row is computed by one task in a fixed
 		// order, so the result does not depend on the number of threads.
 		const int stripes = static_cast<int>(std::min<size_t>(64, edglets.size()));
-		ShapeContextBody body(edglets, checked, grid, out, stripes);
+		ShapeContextBody body(edglets, options, grid, out, stripes);
 		cv::parallel_for_(cv::Range(0, stripes), body, stripes);
 		return out;
 	} catch (const cv::Exception &e) {

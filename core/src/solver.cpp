@@ -61,7 +61,7 @@ void merge(Validation &into, Validation part, const char *what)
 
 } // namespace
 
-Validation SolverOptions::validate()
+Validation SolverOptions::validate() const
 {
 	Validation v;
 	merge(v, edglets.validate(), "edglets");
@@ -122,12 +122,10 @@ Validation SolverOptions::validate()
 Result<std::unique_ptr<CorrespondenceSolver>>
 CorrespondenceSolver::create(const SolverOptions &options)
 {
-	SolverOptions copy = options;
-	Validation v = copy.validate();
-	if (!v.ok())
+	if (const Validation v = options.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument,
 		                 "invalid solver options: " + v.message);
-	return std::unique_ptr<CorrespondenceSolver>(new CorrespondenceSolver(copy));
+	return std::unique_ptr<CorrespondenceSolver>(new CorrespondenceSolver(options));
 }
 
 namespace {
@@ -526,7 +524,7 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 		                             threshold, options.translets);
 		if (!merged)
 			return std::unexpected(merged.error());
-		threshold = std::max(options.translets.mergeThresholdMin,
+		threshold = std::max(options.translets.mergeThresholdFloor(),
 		                     threshold * options.translets.mergeThresholdDecay);
 
 		// Seed the next round with each edglet's translet transform.

@@ -17,7 +17,7 @@
 
 namespace timeslice::core {
 
-Validation SegmentationOptions::validate()
+Validation SegmentationOptions::validate() const
 {
 	std::string message;
 	auto fail = [&message](const std::string &what) {
@@ -220,8 +220,7 @@ void SuperpixelCache::store(const cv::Mat &working, const SegmentationOptions &o
 Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> &edglets,
                                   const SegmentationOptions &options, SuperpixelCache *cache)
 {
-	SegmentationOptions checked = options;
-	if (const Validation v = checked.validate(); !v.ok())
+	if (const Validation v = options.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument, "segmentImage: " + v.message);
 	if (bgr.empty() || bgr.type() != CV_8UC3)
 		return makeError(ErrorCode::InvalidArgument,
@@ -242,7 +241,7 @@ Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> 
 
 	try {
 		Segmentation result;
-		if (edglets.size() < static_cast<size_t>(checked.minEdgletsPerSegment)) {
+		if (edglets.size() < static_cast<size_t>(options.minEdgletsPerSegment)) {
 			// No segment could ever reach the minimum: the whole image is one.
 			result.labels = cv::Mat::zeros(bgr.size(), CV_32S);
 			result.count = 1;
@@ -255,14 +254,14 @@ Result<Segmentation> segmentImage(const cv::Mat &bgr, const std::vector<Edglet> 
 		}
 
 		cv::Mat labels;
-		const int count = superpixelLabels(bgr, checked, cache, labels);
+		const int count = superpixelLabels(bgr, options, cache, labels);
 
 		std::vector<int> edgletCount(count, 0);
 		for (const cv::Point &p : pixelOf)
 			++edgletCount[labels.at<int>(p)];
 		const auto borders = borderLengths(labels);
 		const std::vector<int> root = mergeSparseSegments(count, edgletCount, borders,
-		                                                  checked.minEdgletsPerSegment);
+		                                                  options.minEdgletsPerSegment);
 
 		for (int y = 0; y < labels.rows; ++y) {
 			int *row = labels.ptr<int>(y);

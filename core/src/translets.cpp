@@ -17,7 +17,7 @@
 
 namespace timeslice::core {
 
-Validation TransletOptions::validate()
+Validation TransletOptions::validate() const
 {
 	Validation v;
 	auto invalid = [&v](const std::string &what) {
@@ -48,9 +48,10 @@ Validation TransletOptions::validate()
 	if (!(mergeMinInlierRatio >= 0.0 && mergeMinInlierRatio <= 1.0))
 		invalid("mergeMinInlierRatio must be in [0, 1]");
 	if (v.validity == Validity::Valid && mergeThresholdMin > mergeThreshold) {
-		mergeThresholdMin = mergeThreshold;
 		v.validity = Validity::Adjusted;
-		v.message = "mergeThresholdMin lowered to mergeThreshold";
+		v.message = "mergeThresholdMin (" + std::to_string(mergeThresholdMin) +
+		            ") is above mergeThreshold (" + std::to_string(mergeThreshold) +
+		            "): the threshold stays at mergeThreshold";
 	}
 	return v;
 }
@@ -460,11 +461,9 @@ Result<void> checkInputs(const Segmentation &segmentation, const std::vector<cv:
 
 Result<TransletOptions> checkedOptions(const TransletOptions &options)
 {
-	TransletOptions checked = options;
-	const Validation v = checked.validate();
-	if (!v.ok())
+	if (const Validation v = options.validate(); !v.ok())
 		return makeError(ErrorCode::InvalidArgument, "translets: " + v.message);
-	return checked;
+	return options;
 }
 
 /// Points per translet that the dissimilarity samples: bounds the cost of

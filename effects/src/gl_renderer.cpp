@@ -350,7 +350,7 @@ Framebuffer makeFramebuffer(std::initializer_list<GLuint> colours, GLuint depth 
 
 } // namespace
 
-core::Validation GlRendererOptions::validate()
+core::Validation GlRendererOptions::validate() const
 {
 	core::Validation v;
 	if (!(meshTolerance >= 0.0f && meshTolerance <= 1.0f)) {
@@ -446,8 +446,7 @@ GlRenderer::~GlRenderer() = default;
 
 core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOptions &options)
 {
-	GlRendererOptions checked = options;
-	if (const core::Validation v = checked.validate(); !v.ok())
+	if (const core::Validation v = options.validate(); !v.ok())
 		return invalid("GL renderer options: " + v.message);
 	const auto *version = reinterpret_cast<const char *>(glGetString(GL_VERSION));
 	if (!version)
@@ -466,7 +465,7 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 		                description);
 
 	auto impl = std::make_unique<Impl>();
-	impl->options = checked;
+	impl->options = options;
 	impl->description = description;
 	impl->clipControl = major * 10 + minor >= 45;
 	struct Pass {
@@ -487,12 +486,12 @@ core::Result<std::unique_ptr<GlRenderer>> GlRenderer::create(const GlRendererOpt
 		const std::string defines = "#define LAYERS " + std::to_string(k / 2 + 1) + "\n" +
 		                            (k % 2 ? "#define FEATHER 1\n" : "");
 		const std::string derivatives =
-		        checked.quadDerivatives ? "#define QUAD_DERIVATIVES 1\n" : "";
+		        options.quadDerivatives ? "#define QUAD_DERIVATIVES 1\n" : "";
 		auto program =
 		        linkProgram("fullscreen.vert", "compose.frag", defines + derivatives);
 		// GL_ARB_derivative_control asks for GLSL 4.00; a driver that
 		// refuses it in a 3.30 shader gets the fetches (the same marks).
-		if (!program && checked.quadDerivatives)
+		if (!program && options.quadDerivatives)
 			program = linkProgram("fullscreen.vert", "compose.frag", defines);
 		if (!program)
 			return std::unexpected(program.error());

@@ -251,8 +251,15 @@ TEST(Translets, OptionsValidate)
 	EXPECT_EQ(ok.validate().validity, Validity::Valid);
 	TransletOptions adjusted;
 	adjusted.mergeThresholdMin = 10.0;
-	EXPECT_EQ(adjusted.validate().validity, Validity::Adjusted);
-	EXPECT_EQ(adjusted.mergeThresholdMin, adjusted.mergeThreshold);
+	const Validation adjustment = adjusted.validate();
+	EXPECT_EQ(adjustment.validity, Validity::Adjusted);
+	EXPECT_NE(adjustment.message.find("mergeThresholdMin"), std::string::npos)
+	        << adjustment.message;
+	// validate() changes nothing; the floor the threshold stops at says
+	// what the adjustment means.
+	EXPECT_EQ(adjusted.mergeThresholdMin, 10.0);
+	EXPECT_EQ(adjusted.mergeThresholdFloor(), adjusted.mergeThreshold);
+	EXPECT_EQ(ok.mergeThresholdFloor(), ok.mergeThresholdMin);
 	for (auto breakIt : std::vector<void (*)(TransletOptions &)> {
 	             [](TransletOptions &o) { o.ransacThreshold = -1.0; },
 	             [](TransletOptions &o) { o.ransacIterations = 0; },

@@ -39,7 +39,7 @@ struct AuctionOptions {
 	/// Safety bound on bids over all phases (0 = no bound).
 	std::int64_t maxBids = 0;
 
-	Validation validate();
+	Validation validate() const;
 };
 
 /// \brief The solution.

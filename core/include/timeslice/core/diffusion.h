@@ -20,7 +20,7 @@ struct DiffusionOptions {
 	/// many levels, then refined at full size.
 	int levels = 4;
 
-	Validation validate();
+	Validation validate() const;
 };
 
 /// \brief Diffuses \p flow (CV_32FC2) guided by \p image (CV_8UC3 or CV_8UC1

@@ -55,7 +55,7 @@ struct EdgletOptions {
 	/// every orientation, as a reference); true is faster.
 	bool pruneOrientations = true;
 
-	Validation validate();
+	Validation validate() const;
 };
 
 /// \brief Dense Compass response (before non-maximum suppression).
@@ -71,8 +71,8 @@ struct CompassResponse {
 struct EdgletSet {
 	std::vector<Edglet> edglets; ///< Row-major order of their pixels.
 	CompassResponse response; ///< The dense response they were taken from.
-	float threshold =
-	        0.0f; ///< The tau that was applied (minStrength where all survivors were kept).
+	/// The tau that was applied (minStrength where all survivors were kept).
+	float threshold = 0.0f;
 };
 
 /// \brief Earth mover's distance between two histograms of equal mass.

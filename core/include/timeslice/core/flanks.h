@@ -25,7 +25,7 @@ struct FlankOptions {
 	/// Gaussian sigma (pixels) of the smoothing applied before reading.
 	double sigma = 0.5;
 
-	Validation validate();
+	Validation validate() const;
 };
 
 /// Columns of a flank-colour row: CIE Lab at p + offset n, then at p - offset n.

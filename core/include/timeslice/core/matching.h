@@ -49,7 +49,7 @@ struct MatchingOptions {
 	double colourWeight = 4.0;
 	AuctionOptions auction;
 
-	Validation validate();
+	Validation validate() const;
 };
 
 /// \brief Inputs of one matching round, A's edglets to B's.

@@ -35,7 +35,7 @@ struct ShapeContextOptions {
 	/// edglet whose neighbours all have strength 0 gets a zero row).
 	bool weightByStrength = false;
 
-	Validation validate();
+	Validation validate() const;
 	int size() const { return radialBins * angularBins; }
 };
 

@@ -117,7 +117,10 @@ struct SolverOptions {
 
 	/// Options of a preset with documented defaults.
 	static SolverOptions forPreset(Preset preset);
-	Validation validate();
+	/// \brief Checks every stage's options and the solver's own without
+	/// changing any: the worst of their validities, the message naming each
+	/// stage and field that is wrong (or adjusted).
+	Validation validate() const;
 };
 
 /// \brief Sets one option by its dotted name, as in

@@ -23,7 +23,7 @@ struct SegmentationOptions {
 	/// Segments with fewer edglets than this are merged into neighbours.
 	int minEdgletsPerSegment = 4;
 
-	Validation validate();
+	Validation validate() const;
 };
 
 /// \brief A partition of the image into segments that together cover it.

@@ -2,6 +2,8 @@
 // Copyright (C) 2026 The Timeslice authors
 #pragma once
 
+#include <algorithm>
+
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -45,7 +47,7 @@ struct TransletOptions {
 	/// Merging: neighbours whose transforms differ by less than this (mean
 	/// displacement difference over the union of both supports, pixels) are
 	/// merged greedily, most similar first. Lowered per outer iteration by
-	/// mergeThresholdDecay, not below mergeThresholdMin.
+	/// mergeThresholdDecay, not below mergeThresholdFloor().
 	double mergeThreshold = 3.0;
 	double mergeThresholdDecay = 0.6;
 	double mergeThresholdMin = 0.5;
@@ -53,9 +55,15 @@ struct TransletOptions {
 	/// this fraction of the two translets' inliers taken together.
 	double mergeMinInlierRatio = 0.8;
 
-	/// \brief Checks every field; mergeThresholdMin above mergeThreshold is
-	/// Adjusted down to it, anything unusable is Invalid.
-	Validation validate();
+	/// \brief The floor of the merge threshold: mergeThresholdMin, or
+	/// mergeThreshold where that is lower (the threshold only decreases).
+	double mergeThresholdFloor() const { return std::min(mergeThresholdMin, mergeThreshold); }
+
+	/// \brief Checks every field without changing any: Invalid, naming each
+	/// unusable field; Adjusted where mergeThresholdMin is above
+	/// mergeThreshold (mergeThresholdFloor() then uses mergeThreshold);
+	/// otherwise Valid.
+	Validation validate() const;
 };
 
 /// \brief A segment (or union of merged segments) with its edglets and

@@ -44,7 +44,7 @@ struct GlRendererOptions {
 	/// either way. false fetches all four neighbours.
 	bool quadDerivatives = true;
 
-	core::Validation validate();
+	core::Validation validate() const;
 };
 
 /// \brief Times of the renderer's last operations, milliseconds, measured
