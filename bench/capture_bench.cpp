@@ -44,6 +44,7 @@ struct Args {
 	double rate = 30;
 	int width = 1920, height = 1080;
 	std::string codec = "raw";
+	std::vector<int> syncMs { 200 }; ///< recording.sync_interval_ms settings to compare.
 };
 
 double cpuSeconds()
@@ -96,10 +97,12 @@ std::pair<double, double> sequentialWrite(const fs::path &dir, double seconds)
 		 static_cast<double>(bytes) / 1e6 / withSync };
 }
 
-capture::Rig benchRig(const std::string &backend, int cameras, const Args &args)
+capture::Rig benchRig(const std::string &backend, int cameras, int syncMs, const Args &args)
 {
 	capture::Rig rig;
-	rig.name = "bench-" + backend + "-" + std::to_string(cameras) + "cam";
+	rig.name = "bench-" + backend + "-" + std::to_string(cameras) + "cam-sync" +
+	           std::to_string(syncMs);
+	rig.recording.syncIntervalMs = syncMs;
 	rig.recording.queueDepth = 32;
 	rig.recording.minFreeMb = 2048;
 	rig.recording.codec = args.codec;
@@ -147,6 +150,10 @@ bool parse(int argc, char **argv, Args &args)
 			args.backends = splitList(argv[++i]);
 		} else if (a == "--codec" && more) {
 			args.codec = argv[++i];
+		} else if (a == "--sync-ms" && more) {
+			args.syncMs.clear();
+			for (const auto &n : splitList(argv[++i]))
+				args.syncMs.push_back(std::atoi(n.c_str()));
 		} else
 			return false;
 	}
@@ -163,7 +170,7 @@ int main(int argc, char **argv)
 		std::fprintf(stderr,
 		             "usage: capture_bench [--duration S] [--cameras 4,8] "
 		             "[--backends virtual,aravis] [--out DIR] [--rate R] [--size WxH] "
-		             "[--codec raw|ffv1]\n");
+		             "[--codec raw|ffv1] [--sync-ms 0,200,1000]\n");
 		return 2;
 	}
 	const bool ownOut = args.out.empty();
@@ -190,67 +197,77 @@ int main(int argc, char **argv)
 	int status = 0;
 	const auto built = capture::backendNames();
 	for (const auto &backend : args.backends)
-		for (int cameras : args.cameras) {
-			if (std::find(built.begin(), built.end(), backend) == built.end()) {
-				std::printf("%s: not in this build, skipped\n", backend.c_str());
-				break;
-			}
-			const capture::Rig rig = benchRig(backend, cameras, args);
-			const fs::path take = args.out / rig.name;
-			fs::remove_all(take, ec);
-			capture::RecorderOptions options;
-			options.durationS = args.duration;
-			const double cpu0 = cpuSeconds();
-			const auto t0 = std::chrono::steady_clock::now();
-			auto summary = capture::record(rig, take, options);
-			const double wall =
-			        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-			                .count();
-			const double cpu = cpuSeconds() - cpu0;
-			if (!summary) {
-				std::printf("%s, %d cameras: %s\n", backend.c_str(), cameras,
-				            summary.error().message.c_str());
-				status = 1;
-				continue;
-			}
-			const double due = args.duration * args.rate;
-			std::uint64_t bytes = 0, stored = 0, dropped = 0;
-			std::printf("%s, %d cameras (%s):\n", backend.c_str(), cameras,
-			            summary->manifest.stopReason.c_str());
-			for (const auto &c : summary->manifest.cameras) {
-				bytes += c.frames * core::frameBytes(c.format, c.width, c.height);
-				dropped += c.dropped;
-				stored +=
-				        fs::file_size(core::framesPath(take, c.id, args.codec), ec);
-				std::printf("  %-6s %6llu frames (due %.0f)  %4llu dropped  %llu "
-				            "skipped\n",
-				            c.id.c_str(), static_cast<unsigned long long>(c.frames),
-				            due, static_cast<unsigned long long>(c.dropped),
-				            static_cast<unsigned long long>(c.sequenceGaps));
-			}
-			std::printf(
-			        "  total %llu dropped; CPU %.2f s in %.2f s = %.0f%% of one core, "
-			        "%.0f%% "
-			        "per camera; writer %.0f MB/s (%.0f%% of the buffered sequential "
-			        "write, %.0f%% with fsync)\n",
-			        static_cast<unsigned long long>(dropped), cpu, wall,
-			        100 * cpu / wall, 100 * cpu / wall / cameras,
-			        static_cast<double>(bytes) / 1e6 / wall,
-			        100 * static_cast<double>(bytes) / 1e6 / wall / seqBuffered,
-			        100 * static_cast<double>(bytes) / 1e6 / wall / seqSynced);
-			if (args.codec != "raw")
+		for (int cameras : args.cameras)
+			for (int syncMs : args.syncMs) {
+				if (std::find(built.begin(), built.end(), backend) == built.end()) {
+					std::printf("%s: not in this build, skipped\n",
+					            backend.c_str());
+					break;
+				}
+				const capture::Rig rig = benchRig(backend, cameras, syncMs, args);
+				const fs::path take = args.out / rig.name;
+				fs::remove_all(take, ec);
+				capture::RecorderOptions options;
+				options.durationS = args.duration;
+				const double cpu0 = cpuSeconds();
+				const auto t0 = std::chrono::steady_clock::now();
+				auto summary = capture::record(rig, take, options);
+				const double wall = std::chrono::duration<double>(
+				                            std::chrono::steady_clock::now() - t0)
+				                            .count();
+				const double cpu = cpuSeconds() - cpu0;
+				if (!summary) {
+					std::printf("%s, %d cameras: %s\n", backend.c_str(),
+					            cameras, summary.error().message.c_str());
+					status = 1;
+					continue;
+				}
+				const double due = args.duration * args.rate;
+				std::uint64_t bytes = 0, stored = 0, dropped = 0;
+				std::printf("%s, %d cameras, sync_interval_ms %d (%s):\n",
+				            backend.c_str(), cameras, syncMs,
+				            summary->manifest.stopReason.c_str());
+				for (const auto &c : summary->manifest.cameras) {
+					bytes += c.frames *
+					         core::frameBytes(c.format, c.width, c.height);
+					dropped += c.dropped;
+					stored += fs::file_size(
+					        core::framesPath(take, c.id, args.codec), ec);
+					std::printf(
+					        "  %-6s %6llu frames (due %.0f)  %4llu dropped  "
+					        "%llu "
+					        "skipped\n",
+					        c.id.c_str(),
+					        static_cast<unsigned long long>(c.frames), due,
+					        static_cast<unsigned long long>(c.dropped),
+					        static_cast<unsigned long long>(c.sequenceGaps));
+				}
 				std::printf(
-				        "  %s: %.0f MB stored for %.0f MB of frames, ratio %.2f; "
-				        "%.0f MB/s to disk\n",
-				        args.codec.c_str(), static_cast<double>(stored) / 1e6,
-				        static_cast<double>(bytes) / 1e6,
-				        stored > 0 ? static_cast<double>(bytes) /
-				                             static_cast<double>(stored)
-				                   : 0.0,
-				        static_cast<double>(stored) / 1e6 / wall);
-			std::fflush(stdout);
-			fs::remove_all(take, ec);
-		}
+				        "  total %llu dropped; CPU %.2f s in %.2f s = %.0f%% of "
+				        "one core, "
+				        "%.0f%% "
+				        "per camera; writer %.0f MB/s (%.0f%% of the buffered "
+				        "sequential "
+				        "write, %.0f%% with fsync)\n",
+				        static_cast<unsigned long long>(dropped), cpu, wall,
+				        100 * cpu / wall, 100 * cpu / wall / cameras,
+				        static_cast<double>(bytes) / 1e6 / wall,
+				        100 * static_cast<double>(bytes) / 1e6 / wall / seqBuffered,
+				        100 * static_cast<double>(bytes) / 1e6 / wall / seqSynced);
+				if (args.codec != "raw")
+					std::printf("  %s: %.0f MB stored for %.0f MB of frames, "
+					            "ratio %.2f; "
+					            "%.0f MB/s to disk\n",
+					            args.codec.c_str(),
+					            static_cast<double>(stored) / 1e6,
+					            static_cast<double>(bytes) / 1e6,
+					            stored > 0 ? static_cast<double>(bytes) /
+					                                 static_cast<double>(stored)
+					                       : 0.0,
+					            static_cast<double>(stored) / 1e6 / wall);
+				std::fflush(stdout);
+				fs::remove_all(take, ec);
+			}
 	if (ownOut)
 		fs::remove_all(args.out, ec);
 	return status;

@@ -16,6 +16,10 @@ function(timeslice_apply_flags target)
                                              -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(TS_TSAN)
+    target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=thread)
+  endif()
   if(TS_FUZZ)
     # Coverage for libFuzzer (cmake/TimesliceFuzz.cmake); with GCC every
     # executable links the hook that the instrumentation calls.

@@ -248,6 +248,10 @@ int runAlign(const AlignArgs &args)
 	auto take = core::TakeReader::open(args.take);
 	if (!take)
 		return fail(take.error());
+	// Its frames still grow: an alignment of part of them would be stale.
+	if (take->recording())
+		return fail(args.take.string() + ": is being recorded (" + take->recorder() +
+		            "); align it once the recording has stopped");
 	auto current = core::loadAlignment(*take, args.take);
 	if (!current)
 		return fail(current.error());

@@ -111,13 +111,17 @@ int runRecord(const RecordArgs &args)
 				        c.id.c_str(), g.reason.c_str(),
 				        static_cast<unsigned long long>(g.afterSequence));
 	}
+	// Every write error surfaces, also one after which the take went on
+	// (a camera's "lost" record, its sound, a failed free-space check).
+	for (const auto &e : m.errors)
+		std::fprintf(stderr, "timeslice: error: %s\n", e.c_str());
 	// A take cut short by the disk is kept, but the run did not do what was asked.
 	if (m.stopReason.starts_with("free space") || m.stopReason.starts_with("write failed")) {
 		std::fprintf(stderr, "timeslice: error: recording stopped early: %s\n",
 		             m.stopReason.c_str());
 		return 2;
 	}
-	return 0;
+	return m.errors.empty() ? 0 : 2;
 }
 
 } // namespace

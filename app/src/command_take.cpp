@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // Copyright (C) 2026 The Timeslice authors
 //
-// timeslice take info DIR [--json], timeslice take frames DIR --camera C
-// -o DIR2 and timeslice take export DIR --camera C -o out.mkv: what a take
-// holds, its frames as images, and an FFV1 camera as a Matroska file.
+// timeslice take info DIR [--json] [--quick], timeslice take repair DIR,
+// timeslice take frames DIR --camera C -o DIR2 and timeslice take export
+// DIR --camera C -o out.mkv: what a take holds (and which frames are
+// damaged), the repair of a take its recorder left open, its frames as
+// images, and an FFV1 camera as a Matroska file.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -70,16 +72,26 @@ nlohmann::json statsJson(const IntervalStats &s)
 		 { "monotonic", s.monotonic } };
 }
 
-int runInfo(const std::string &dir, bool json)
+int runInfo(const std::string &dir, bool json, bool verify)
 {
 	auto take = core::TakeReader::open(dir);
 	if (!take)
 		return fail(take.error());
 	const auto &m = take->manifest();
+	if (take->recording())
+		std::fprintf(stderr,
+		             "timeslice: note: %s is still being recorded (%s); this is what is "
+		             "journalled so far\n",
+		             dir.c_str(), take->recorder().c_str());
 	if (!take->repairNote().empty())
-		std::fprintf(stderr, "timeslice: note: %s: %s\n", dir.c_str(),
-		             take->repairNote().c_str());
+		std::fprintf(stderr,
+		             "timeslice: note: %s: %s (read in memory only; `timeslice take repair "
+		             "%s` writes it)\n",
+		             dir.c_str(), take->repairNote().c_str(), dir.c_str());
+	std::size_t damagedTotal = 0;
 	nlohmann::json out = { { "take", dir },
+		               { "recording", take->recording() },
+		               { "errors", m.errors },
 		               { "name", m.name },
 		               { "version", m.version },
 		               { "start_time_utc", m.startTimeUtc },
@@ -93,11 +105,19 @@ int runInfo(const std::string &dir, bool json)
 			         { "version", m.ffv1.version },
 			         { "context_model", m.ffv1.contextModel },
 			         { "coder", m.ffv1.coder } };
-	if (!json)
+	if (take->recording())
+		out["recorder"] = take->recorder();
+	if (!json) {
 		std::printf("take %s (%s, %s), started %s, %s%s: %s\n", dir.c_str(), m.name.c_str(),
 		            m.storage.c_str(), m.startTimeUtc.c_str(),
-		            m.complete ? "complete" : "incomplete", m.repaired ? ", repaired" : "",
-		            m.stopReason.c_str());
+		            take->recording() ? "recording"
+		            : m.complete      ? "complete"
+		                              : "incomplete",
+		            m.repaired ? ", repaired" : "",
+		            take->recording() ? "still recording" : m.stopReason.c_str());
+		for (const auto &e : m.errors)
+			std::printf("  write error while recording: %s\n", e.c_str());
+	}
 	for (std::size_t i = 0; i < m.cameras.size(); ++i) {
 		const auto &c = m.cameras[i];
 		const auto frames = take->frames(i);
@@ -108,6 +128,15 @@ int runInfo(const std::string &dir, bool json)
 			offsetMs += static_cast<double>(f.hostNs - f.deviceNs) / 1e6;
 		if (!frames.empty())
 			offsetMs /= static_cast<double>(frames.size());
+		nlohmann::json damaged = nlohmann::json::array();
+		if (verify) {
+			auto bad = take->damagedFrames(i);
+			if (!bad)
+				return fail(bad.error());
+			for (const auto &r : *bad)
+				damaged.push_back(r.sequence);
+			damagedTotal += bad->size();
+		}
 		nlohmann::json gaps = nlohmann::json::array();
 		for (const auto &g : c.gaps)
 			gaps.push_back({ { "after_sequence", g.afterSequence },
@@ -131,6 +160,8 @@ int runInfo(const std::string &dir, bool json)
 		          { "device_interval", statsJson(dev) },
 		          { "host_interval", statsJson(host) },
 		          { "host_minus_device_ms", offsetMs },
+		          { "checksums", take->hasChecksums(i) },
+		          { "damaged", damaged },
 		          { "gaps", gaps } });
 		if (!json) {
 			std::printf("  %-10s %s %dx%d %s @ %g fps: %llu frames, %llu dropped, %llu "
@@ -152,10 +183,39 @@ int runInfo(const std::string &dir, bool json)
 				        static_cast<unsigned long long>(g.afterSequence),
 				        static_cast<unsigned long long>(g.missing),
 				        g.reason.c_str());
+			if (!take->hasChecksums(i))
+				std::printf(
+				        "             no data checksums (take format %d): damage "
+				        "cannot be told\n",
+				        m.version);
+			else if (!damaged.empty())
+				std::printf("             DAMAGED frames (bytes do not match their "
+				            "checksum): %s\n",
+				            damaged.dump().c_str());
 		}
 	}
 	if (json)
 		std::printf("%s\n", out.dump(2).c_str());
+	if (damagedTotal > 0) {
+		std::fprintf(stderr,
+		             "timeslice: error: %s holds %zu damaged frame(s); they are "
+		             "never read as good\n",
+		             dir.c_str(), damagedTotal);
+		return 1;
+	}
+	return 0;
+}
+
+int runRepair(const std::string &dir)
+{
+	auto changes = core::repairTake(dir);
+	if (!changes)
+		return fail(changes.error());
+	if (changes->empty())
+		std::printf("%s: nothing to repair (its files agree with its manifest)\n",
+		            dir.c_str());
+	for (const auto &c : *changes)
+		std::printf("repaired: %s\n", c.c_str());
 	return 0;
 }
 
@@ -226,21 +286,17 @@ int runExport(const ExportArgs &args)
 		return fail(args.out + ": cannot create (" + avText(e) + ")");
 	if (const int e = avformat_write_header(out.get(), nullptr); e < 0)
 		return fail(args.out + ": cannot write the header (" + avText(e) + ")");
-	const fs::path store = core::framesPath(args.dir, cam.id, "ffv1");
-	std::ifstream in(store, std::ios::binary);
-	if (!in)
-		return fail(store.string() + ": cannot open");
 	const auto frames = take->frames(*index);
 	const std::int64_t firstNs = frames.empty() ? 0 : frames.front().deviceNs;
 	std::int64_t lastPts = -1;
 	for (const auto &r : frames) {
+		// Checked against the journal: a damaged packet is never copied.
+		auto stored = take->readStored(*index, r);
+		if (!stored)
+			return fail(stored.error());
 		if (const int e = av_new_packet(packet.get(), static_cast<int>(r.size)); e < 0)
 			return fail("out of memory (" + avText(e) + ")");
-		in.seekg(static_cast<std::streamoff>(r.offset));
-		if (!in.read(reinterpret_cast<char *>(packet->data),
-		             static_cast<std::streamsize>(r.size)))
-			return fail(store.string() + ": cannot read frame " +
-			            std::to_string(r.sequence));
+		std::copy(stored->begin(), stored->end(), packet->data);
 		// Matroska keeps milliseconds: two frames in the same millisecond
 		// would share a timestamp, so a later one moves up by one.
 		std::int64_t pts = av_rescale_q(r.deviceNs - firstNs,
@@ -331,16 +387,31 @@ int runFrames(const FramesArgs &args)
 
 Command addTakeCommand(CLI::App &app)
 {
-	CLI::App *cmd = app.add_subcommand("take", "Inspect a recorded take, export its frames");
+	CLI::App *cmd = app.add_subcommand(
+	        "take",
+	        "Inspect a recorded take, repair one a recorder left open, export its frames");
 	cmd->require_subcommand(1);
 	auto infoDir = std::make_shared<std::string>();
 	auto infoJson = std::make_shared<bool>(false);
+	auto infoQuick = std::make_shared<bool>(false);
 	CLI::App *info = cmd->add_subcommand(
 	        "info",
-	        "Per-camera frames, drops, gaps, duration and timestamp statistics (repairs "
-	        "the manifest of a take whose recorder was killed)");
+	        "Per-camera frames, drops, gaps, duration, timestamp statistics and damaged "
+	        "frames (every frame checked against its journal checksum). Never writes: a "
+	        "take still being recorded is shown as far as it is journalled. Exit status "
+	        "1 when a frame is damaged");
 	info->add_option("dir", *infoDir, "Take folder")->required();
 	info->add_flag("--json", *infoJson, "Machine-readable output");
+	info->add_flag("--quick", *infoQuick,
+	               "Do not read the frames to check their checksums (statistics only)");
+	auto repairDir = std::make_shared<std::string>();
+	CLI::App *repair = cmd->add_subcommand(
+	        "repair",
+	        "After a recorder that was killed or lost power: trim journal records without "
+	        "their frame and torn bytes, and rewrite the manifest from the journals; keeps "
+	        "every whole frame and says what it changed. Refused while the take is being "
+	        "recorded");
+	repair->add_option("dir", *repairDir, "Take folder")->required();
 	auto framesArgs = std::make_shared<FramesArgs>();
 	CLI::App *frames = cmd->add_subcommand("frames", "Write one camera's frames as images");
 	frames->add_option("dir", framesArgs->dir, "Take folder")->required();
@@ -359,9 +430,12 @@ Command addTakeCommand(CLI::App &app)
 	exportCmd->add_option("--camera", exportArgs->camera, "Camera id")->required();
 	exportCmd->add_option("-o,--out", exportArgs->out, "Output .mkv (must not exist)")
 	        ->required();
-	return { cmd, [info, infoDir, infoJson, framesArgs, exportCmd, exportArgs] {
+	return { cmd, [info, infoDir, infoJson, infoQuick, repair, repairDir, framesArgs, exportCmd,
+		       exportArgs] {
 		        if (info->parsed())
-			        return runInfo(*infoDir, *infoJson);
+			        return runInfo(*infoDir, *infoJson, !*infoQuick);
+		        if (repair->parsed())
+			        return runRepair(*repairDir);
 		        if (exportCmd->parsed())
 			        return runExport(*exportArgs);
 		        return runFrames(*framesArgs);

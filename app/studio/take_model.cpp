@@ -21,7 +21,7 @@ TakeInfo readTakeInfo(const fs::path &dir, QSize thumbSize)
 	info.dir = dir;
 	// Browsing never rewrites a take: a killed recorder's take is shown
 	// as its journals say, and repaired only by opening it in the viewer.
-	auto reader = core::TakeReader::open(dir, { .repair = false });
+	auto reader = core::TakeReader::open(dir);
 	if (!reader) {
 		info.error = QString::fromStdString(reader.error().message);
 		return info;

@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <ctime>
 #include <deque>
 #include <fstream>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include <sys/statvfs.h>
@@ -22,12 +24,16 @@ namespace fs = std::filesystem;
 using core::JournalKind;
 using core::JournalRecord;
 
-std::uint64_t freeBytesAt(const fs::path &dir)
+/// Free space on the file system of \p dir; an error when statvfs fails
+/// (which must not read as a full disk).
+Result<std::uint64_t> freeBytesAt(const fs::path &dir)
 {
 	struct statvfs s {
 	};
 	if (::statvfs(dir.c_str(), &s) != 0)
-		return 0;
+		return core::makeError(ErrorCode::IoError,
+		                       dir.string() + ": cannot read the free space (" +
+		                               std::system_category().message(errno) + ")");
 	return static_cast<std::uint64_t>(s.f_bavail) * static_cast<std::uint64_t>(s.f_frsize);
 }
 
@@ -128,6 +134,8 @@ struct CameraRun {
 	FramePtr preview; // guarded by previewMutex; the latest frame not yet shown
 
 	std::vector<JournalRecord> records; // writer thread only, until joined
+	std::vector<std::string> errors; // writer thread only, until joined
+	std::chrono::milliseconds syncInterval { 200 };
 };
 
 void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int64_t durationNs,
@@ -210,11 +218,30 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 	bool failed = false;
 	bool haveLast = false;
 	std::uint64_t last = 0;
+	// A writer that idles still syncs what it wrote on schedule.
+	const auto idle = std::max(cam.syncInterval, std::chrono::milliseconds(10));
+	auto fail = [&](const core::Error &error) {
+		failed = true;
+		cam.errors.push_back(error.message);
+		stop.request("write failed: " + error.message);
+	};
+	bool warnedFree = false;
 	for (;;) {
 		Item item;
 		{
 			std::unique_lock lock(cam.mutex);
-			cam.ready.wait(lock, [&] { return !cam.queue.empty() || cam.captureDone; });
+			while (cam.queue.empty() && !cam.captureDone)
+				if (!cam.ready.wait_for(lock, idle,
+				                        [&] {
+					                        return !cam.queue.empty() ||
+					                               cam.captureDone;
+				                        }) &&
+				    cam.writer && !failed) {
+					lock.unlock();
+					if (auto ok = cam.writer->syncIfDue(); !ok)
+						fail(ok.error());
+					lock.lock();
+				}
 			if (cam.queue.empty())
 				break;
 			item = std::move(cam.queue.front());
@@ -272,8 +299,7 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 			                               record.hostNs);
 		}
 		if (!ok) {
-			failed = true;
-			stop.request("write failed: " + ok.error().message);
+			fail(ok.error());
 			journalDropped();
 			continue;
 		}
@@ -282,14 +308,23 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 			cam.frames.fetch_add(1);
 			cam.bytes.fetch_add(record.size);
 			if (floor > 0) {
-				const std::uint64_t free = freeBytesAt(takeDir);
-				if (free < floor)
+				const auto free = freeBytesAt(takeDir);
+				if (!free && !warnedFree) {
+					// Not a full disk: say so once, keep recording.
+					cam.errors.push_back(free.error().message);
+					warnedFree = true;
+				} else if (free && *free < floor) {
 					stop.request("free space on " + takeDir.string() +
-					             " fell to " + megabytes(free) +
+					             " fell to " + megabytes(*free) +
 					             ", below the floor of " + megabytes(floor));
+				}
 			}
 		}
 	}
+	// Whatever was acknowledged reaches the disk before the take is closed.
+	if (cam.writer && !failed)
+		if (auto ok = cam.writer->sync(); !ok)
+			fail(ok.error());
 }
 
 /// Writes \p track as a 32-bit float WAV file.
@@ -314,8 +349,12 @@ Result<void> writeWav(const fs::path &path, const AudioTrack &track)
 	out.write("data", 4);
 	u32(dataBytes);
 	out.write(reinterpret_cast<const char *>(track.samples.data()), dataBytes);
-	if (!out)
+	out.close(); // flushes: a full disk shows here, not before
+	if (!out) {
+		std::error_code ec;
+		fs::remove(path, ec); // never left half-written as if it were whole
 		return core::makeError(ErrorCode::IoError, path.string() + ": cannot write audio");
+	}
 	return {};
 }
 
@@ -434,10 +473,16 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		return core::makeError(ErrorCode::InvalidArgument, valid.message);
 	std::error_code ec;
 	const bool monitor = options.monitorOnly;
-	if (!monitor && fs::exists(takeDir, ec))
+	if (!monitor && fs::exists(takeDir, ec)) {
+		if (const auto who = core::takeRecorder(takeDir))
+			return core::makeError(ErrorCode::Busy,
+			                       takeDir.string() +
+			                               ": another recorder is writing this take (" +
+			                               *who + ")");
 		return core::makeError(ErrorCode::InvalidArgument,
 		                       takeDir.string() +
 		                               ": exists already; a take is never overwritten");
+	}
 	const std::uint64_t floor = options.minFreeBytes >= 0
 	                                    ? static_cast<std::uint64_t>(options.minFreeBytes)
 	                                    : rig.recording.minFreeMb * 1'000'000;
@@ -455,22 +500,30 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		cam->waitForSpace = !cam->source->capabilities().live;
 		cam->capacity = static_cast<std::size_t>(
 		        options.queueDepth > 0 ? options.queueDepth : rig.recording.queueDepth);
+		cam->syncInterval = std::chrono::milliseconds(rig.recording.syncIntervalMs);
 		cams.push_back(std::move(cam));
 	}
 	fs::path existing = parent;
 	while (!existing.empty() && !fs::exists(existing, ec))
 		existing = existing.parent_path();
-	if (const std::uint64_t free = freeBytesAt(existing.empty() ? fs::path(".") : existing);
-	    !monitor && floor > 0 && free < floor)
-		return core::makeError(ErrorCode::IoError,
-		                       "only " + megabytes(free) + " free on " + existing.string() +
-		                               ", below the floor of " + megabytes(floor) +
-		                               " (recording.min_free_mb); nothing recorded");
+	if (!monitor && floor > 0) {
+		const auto free = freeBytesAt(existing.empty() ? fs::path(".") : existing);
+		if (!free)
+			return std::unexpected(free.error());
+		if (*free < floor)
+			return core::makeError(
+			        ErrorCode::IoError,
+			        "only " + megabytes(*free) + " free on " + existing.string() +
+			                ", below the floor of " + megabytes(floor) +
+			                " (recording.min_free_mb); nothing recorded");
+	}
 
 	core::TakeManifest manifest = initialManifest(rig, takeDir, options);
 	std::unique_ptr<core::TakeWriter> writer;
 	if (!monitor) {
-		auto created = core::TakeWriter::create(takeDir, manifest);
+		core::TakeWriterOptions durability;
+		durability.syncInterval = std::chrono::milliseconds(rig.recording.syncIntervalMs);
+		auto created = core::TakeWriter::create(takeDir, manifest, durability);
 		if (!created)
 			return std::unexpected(created.error());
 		writer = std::move(*created);
@@ -558,7 +611,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			}
 			status.diskMBps = static_cast<double>(bytes - lastBytes) / 1e6 / dt;
 			lastBytes = bytes;
-			status.freeBytes = freeBytesAt(monitor ? existing : takeDir);
+			status.freeBytes = freeBytesAt(monitor ? existing : takeDir).value_or(0);
 			options.onStatus(status);
 			lastStatus = now;
 		}
@@ -583,17 +636,24 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 	previewThread.finish();
 
 	bool anyLost = false;
+	std::vector<std::string> errors;
 	for (std::size_t i = 0; i < cams.size(); ++i) {
 		CameraRun &cam = *cams[i];
 		core::TakeCamera &t = manifest.cameras[i];
+		for (const auto &e : cam.errors)
+			errors.push_back("camera '" + t.id + "': " + e);
 		if (cam.lost.load()) {
 			anyLost = true;
 			// Journalled so a repair after a crash still knows; the device's
 			// message lives in the manifest.
-			if (auto ok = cam.writer ? cam.writer->recordLost(cam.lostHostNs)
-			                         : Result<void> {};
-			    !ok && reason == "duration")
-				reason = "write failed: " + ok.error().message;
+			Result<void> ok;
+			if (cam.writer) {
+				ok = cam.writer->recordLost(cam.lostHostNs);
+				if (ok)
+					ok = cam.writer->sync();
+			}
+			if (!ok)
+				errors.push_back("camera '" + t.id + "': " + ok.error().message);
 			cam.records.push_back(
 			        JournalRecord { JournalKind::Lost, 0, 0, cam.lostHostNs, 0, 0 });
 			t.gaps = { core::TakeGap { 0, 0, cam.lostHostNs,
@@ -606,7 +666,7 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			continue;
 		if (auto track = cam.source->audio(); track && track->channels > 0) {
 			if (auto ok = writeWav(takeDir / t.id / "audio.wav", *track); !ok)
-				reason += "; " + ok.error().message;
+				errors.push_back("camera '" + t.id + "': " + ok.error().message);
 			else
 				t.audioStartNs = track->startNs;
 		}
@@ -615,6 +675,8 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		reason += " (a camera was lost; see its gaps)";
 	manifest.complete = true;
 	manifest.stopReason = reason;
+	manifest.errors = errors;
+	manifest.syncIntervalMs = rig.recording.syncIntervalMs;
 	if (monitor)
 		return TakeSummary { {}, manifest };
 	if (auto ok = writer->writeManifest(manifest); !ok)

@@ -156,7 +156,7 @@ Rig parseRigNode(const YAML::Node &root, const std::string &file)
 		rig.name = scalar<std::string>(file, root["name"], "name");
 	if (const YAML::Node rec = root["recording"]) {
 		checkKeys(file, rec, "recording",
-		          { "codec", "layout", "queue_depth", "min_free_mb" });
+		          { "codec", "layout", "queue_depth", "min_free_mb", "sync_interval_ms" });
 		rig.recording.where = at(file, rec);
 		if (rec["codec"])
 			rig.recording.codec = scalar<std::string>(file, rec["codec"], "codec");
@@ -168,6 +168,9 @@ Rig parseRigNode(const YAML::Node &root, const std::string &file)
 		if (rec["min_free_mb"])
 			rig.recording.minFreeMb =
 			        scalar<std::uint64_t>(file, rec["min_free_mb"], "min_free_mb");
+		if (rec["sync_interval_ms"])
+			rig.recording.syncIntervalMs =
+			        scalar<int>(file, rec["sync_interval_ms"], "sync_interval_ms");
 	}
 	CameraConfig defaults;
 	if (const YAML::Node d = root["defaults"])
@@ -223,6 +226,10 @@ core::Validation Rig::validate() const
 		problems.push_back(recording.where.prefix() + "queue_depth " +
 		                   std::to_string(recording.queueDepth) +
 		                   " is out of range (1..4096)");
+	if (recording.syncIntervalMs < 0 || recording.syncIntervalMs > 10000)
+		problems.push_back(recording.where.prefix() + "sync_interval_ms " +
+		                   std::to_string(recording.syncIntervalMs) +
+		                   " is out of range (0 = every frame .. 10000)");
 	const auto backends = backendNames();
 	std::set<std::string> seen;
 	for (std::size_t i = 0; i < cameras.size(); ++i) {

@@ -206,7 +206,7 @@ TEST_F(Aravis, AKilledCameraIsLostWhileTheOthersGoOn)
 			std::error_code ec;
 			const auto size =
 			        fs::file_size(timeslice::core::journalPath(takeDir, "gige"), ec);
-			if (!ec && size >= 16 + 25 * 48)
+			if (!ec && size >= 16 + 25 * 56)
 				break;
 			std::this_thread::sleep_for(std::chrono::milliseconds(10));
 		}

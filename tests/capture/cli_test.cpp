@@ -8,6 +8,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <regex>
 #include <string>
 #include <thread>
 
@@ -198,7 +202,7 @@ TEST_F(CaptureCli, SigintStopsARecordingCleanly)
 	for (int i = 0; i < 1000; ++i) {
 		std::error_code ec;
 		const auto size = fs::file_size(timeslice::core::journalPath(take, "c1"), ec);
-		if (!ec && size > 16 + 5 * 48)
+		if (!ec && size > 16 + 5 * 56)
 			break;
 		std::this_thread::sleep_for(std::chrono::milliseconds(10));
 	}
@@ -213,6 +217,185 @@ TEST_F(CaptureCli, SigintStopsARecordingCleanly)
 	EXPECT_EQ(reader->manifest().stopReason, "interrupted");
 	EXPECT_TRUE(reader->repairNote().empty());
 	EXPECT_GE(reader->manifest().cameras[1].frames, 5u);
+}
+
+namespace {
+
+/// Starts `timeslice record RIG --duration 0 --out DIR --take NAME --quiet`.
+pid_t startRecording(const std::string &rig, const std::string &out, const std::string &take)
+{
+	const pid_t child = ::fork();
+	if (child == 0) {
+		const std::string bin = exe().string();
+		::freopen("/dev/null", "w", stdout);
+		::freopen("/dev/null", "w", stderr);
+		::execl(bin.c_str(), bin.c_str(), "record", rig.c_str(), "--duration", "0", "--out",
+		        out.c_str(), "--take", take.c_str(), "--quiet",
+		        static_cast<char *>(nullptr));
+		::_exit(127);
+	}
+	return child;
+}
+
+/// Waits until camera \p camera of \p take has journalled \p records.
+bool waitForRecords(const fs::path &take, const std::string &camera, std::uintmax_t records)
+{
+	for (int i = 0; i < 2000; ++i) {
+		std::error_code ec;
+		const auto size = fs::file_size(timeslice::core::journalPath(take, camera), ec);
+		if (!ec && size >= 16 + records * 56)
+			return true;
+		std::this_thread::sleep_for(std::chrono::milliseconds(10));
+	}
+	return false;
+}
+
+/// Every file under \p dir with its bytes.
+std::map<std::string, std::string> filesOf(const fs::path &dir)
+{
+	std::map<std::string, std::string> files;
+	for (const auto &e : fs::recursive_directory_iterator(dir))
+		if (e.is_regular_file()) {
+			std::ifstream in(e.path(), std::ios::binary);
+			files[fs::relative(e.path(), dir).string()] =
+			        std::string(std::istreambuf_iterator<char>(in),
+			                    std::istreambuf_iterator<char>());
+		}
+	return files;
+}
+
+} // namespace
+
+TEST_F(CaptureCli, TakeInfoOnALiveTakeChangesNothingAndASecondRecorderIsRefused)
+{
+	std::string text = timeslice::test::smallVirtualRig(2);
+	text.replace(text.find("paced: false"), 12, "paced: true");
+	const std::string rig = rigFile(text);
+	const fs::path take = takes() + "/live";
+	const pid_t child = startRecording(rig, takes(), "live");
+	ASSERT_GT(child, 0);
+	ASSERT_TRUE(waitForRecords(take, "c1", 3));
+	for (int i = 0; i < 8; ++i) {
+		const auto before = filesOf(take);
+		const CliRun info = run("take info " + take.string());
+		EXPECT_EQ(info.exitCode, 0) << info.output;
+		EXPECT_NE(info.output.find("still being recorded (pid " + std::to_string(child)),
+		          std::string::npos)
+		        << info.output;
+		// The recorder only appends: every byte seen before is still there.
+		const auto after = filesOf(take);
+		for (const auto &[name, bytes] : before) {
+			ASSERT_TRUE(after.count(name)) << name << " vanished";
+			ASSERT_EQ(after.at(name).substr(0, bytes.size()), bytes)
+			        << name << " changed under take info";
+		}
+	}
+	const CliRun second =
+	        run("record " + rig + " --duration 1 --out " + takes() + " --take live --quiet");
+	EXPECT_NE(second.exitCode, 0);
+	EXPECT_NE(second.output.find("another recorder is writing this take (pid " +
+	                             std::to_string(child)),
+	          std::string::npos)
+	        << second.output;
+	const CliRun repair = run("take repair " + take.string());
+	EXPECT_NE(repair.exitCode, 0);
+	EXPECT_NE(repair.output.find("is being recorded"), std::string::npos) << repair.output;
+	::kill(child, SIGINT);
+	int status = 0;
+	ASSERT_EQ(::waitpid(child, &status, 0), child);
+	ASSERT_TRUE(WIFEXITED(status));
+	EXPECT_EQ(WEXITSTATUS(status), 0);
+	const CliRun done = run("take info " + take.string() + " --json", true);
+	ASSERT_EQ(done.exitCode, 0) << done.output;
+	const auto json = nlohmann::json::parse(done.out);
+	EXPECT_FALSE(json["recording"].get<bool>());
+	EXPECT_TRUE(json["complete"].get<bool>());
+	EXPECT_TRUE(json["cameras"][0]["checksums"].get<bool>());
+	EXPECT_TRUE(json["cameras"][0]["damaged"].empty());
+}
+
+TEST_F(CaptureCli, TakeRepairOfAKilledRecordingKeepsEveryWholeFrame)
+{
+	std::string text = timeslice::test::smallVirtualRig(2);
+	text.replace(text.find("paced: false"), 12, "paced: true");
+	const std::string rig = rigFile(text);
+	const fs::path take = takes() + "/killed";
+	const pid_t child = startRecording(rig, takes(), "killed");
+	ASSERT_GT(child, 0);
+	ASSERT_TRUE(waitForRecords(take, "c1", 5));
+	::kill(child, SIGKILL);
+	int status = 0;
+	ASSERT_EQ(::waitpid(child, &status, 0), child);
+	// Half a frame and a torn record, as a kill mid-write leaves them.
+	std::ofstream(timeslice::core::framesPath(take, "c1"), std::ios::binary | std::ios::app)
+	        << std::string(100, 'x');
+	std::ofstream(timeslice::core::journalPath(take, "c1"), std::ios::binary | std::ios::app)
+	        << "torn";
+	auto reader = timeslice::core::TakeReader::open(take);
+	ASSERT_TRUE(reader) << reader.error().message;
+	const auto frames = reader->frames(1);
+	ASSERT_GE(frames.size(), 5u);
+	const CliRun repair = run("take repair " + take.string());
+	ASSERT_EQ(repair.exitCode, 0) << repair.output;
+	// (A kill that landed mid-write leaves more than what was added here.)
+	EXPECT_TRUE(std::regex_search(repair.output, std::regex("trimmed [0-9]+ torn bytes")))
+	        << repair.output;
+	EXPECT_TRUE(std::regex_search(
+	        repair.output,
+	        std::regex("trimmed [0-9]+ bytes after the last acknowledged frame")))
+	        << repair.output;
+	const CliRun info = run("take info " + take.string() + " --json", true);
+	ASSERT_EQ(info.exitCode, 0) << info.output;
+	const auto json = nlohmann::json::parse(info.out);
+	EXPECT_EQ(json["cameras"][1]["frames"].get<std::size_t>(), frames.size());
+	EXPECT_TRUE(json["repaired"].get<bool>());
+	auto after = timeslice::core::TakeReader::open(take);
+	ASSERT_TRUE(after);
+	EXPECT_TRUE(after->repairNote().empty()) << after->repairNote();
+	ASSERT_EQ(after->frames(1).size(), frames.size());
+	for (std::size_t i = 0; i < frames.size(); ++i) {
+		auto before = reader->readFrame(1, frames[i]);
+		auto now = after->readFrame(1, after->frames(1)[i]);
+		ASSERT_TRUE(before && now);
+		EXPECT_EQ(*before, *now);
+	}
+	const CliRun nothing = run("take repair " + take.string());
+	EXPECT_EQ(nothing.exitCode, 0);
+	EXPECT_NE(nothing.output.find("nothing to repair"), std::string::npos) << nothing.output;
+}
+
+TEST_F(CaptureCli, AWriteErrorAfterTheFramesSurfacesInTheExitCodeAndTheManifest)
+{
+	if (!timeslice::test::hasBackend("file"))
+		GTEST_SKIP() << "this build has no file backend (FFmpeg's libraries not found)";
+	// A camcorder clip whose sound (10 s of 48 kHz stereo: a 3.8 MB WAV) is
+	// larger than a file size limit of 1 MB, while its 3 frames are not: the
+	// frames are written, the sound fails with EFBIG as on a full disk.
+	const fs::path clip = dir_ / "clip.mkv";
+	if (std::system(("ffmpeg -loglevel error -y -f lavfi -i testsrc=size=160x120:rate=25:"
+	                 "duration=10 -f lavfi -i sine=frequency=440:sample_rate=48000:"
+	                 "duration=10 -ac 2 -c:v ffv1 -pix_fmt bgr0 -c:a pcm_s16le " +
+	                 clip.string())
+	                        .c_str()) != 0)
+		GTEST_SKIP() << "the ffmpeg command-line tool is not installed";
+	const std::string rig = rigFile(
+	        "version: 1\ncameras:\n  - { id: cam, backend: file, device: " + clip.string() +
+	        ", format: bgr8, size: [160, 120], rate: 25, options: { paced: false } }\n");
+	const auto r = timeslice::test::runShell(
+	        "trap '' XFSZ; ulimit -f 1000; exec " + exe().string() + " record " + rig +
+	        " --duration 10 --max-frames 3 --out " + takes() + " --take t --quiet");
+	EXPECT_EQ(r.exitCode, 2) << r.output;
+	EXPECT_NE(r.output.find("audio.wav: cannot write audio"), std::string::npos) << r.output;
+	const fs::path take = takes() + "/t";
+	EXPECT_FALSE(fs::exists(take / "cam" / "audio.wav")) << "never left half-written";
+	auto reader = timeslice::core::TakeReader::open(take);
+	ASSERT_TRUE(reader) << reader.error().message;
+	ASSERT_EQ(reader->manifest().errors.size(), 1u);
+	EXPECT_NE(reader->manifest().errors[0].find("audio.wav"), std::string::npos);
+	EXPECT_EQ(reader->manifest().cameras[0].frames, 3u) << "the frames were kept";
+	const CliRun info = run("take info " + take.string());
+	EXPECT_NE(info.output.find("write error while recording"), std::string::npos)
+	        << info.output;
 }
 
 TEST_F(CaptureCli, Ffv1TakeExportsToMatroskaThatDecodesToTheSameFrames)

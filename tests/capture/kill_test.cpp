@@ -34,7 +34,7 @@ std::uintmax_t journalRecords(const fs::path &take, const std::string &id)
 {
 	std::error_code ec;
 	const auto size = fs::file_size(timeslice::core::journalPath(take, id), ec);
-	return ec || size < 16 ? 0 : (size - 16) / 48;
+	return ec || size < 16 ? 0 : (size - 16) / 56;
 }
 
 /// Records a rig stored as \p codec in a child process, kills it with
@@ -95,7 +95,11 @@ void killAndCheck(const fs::path &take, const std::string &codec)
 			ASSERT_EQ(*data, *truth) << rig->cameras[c].id << " frame " << rec.sequence;
 		}
 	}
-	// Repaired once: the next open finds nothing to do and the same frames.
+	// Reading wrote nothing; the repair does, once: the next open finds
+	// nothing to do and the same frames.
+	auto changes = timeslice::core::repairTake(take);
+	ASSERT_TRUE(changes) << changes.error().message;
+	EXPECT_FALSE(changes->empty());
 	auto again = TakeReader::open(take);
 	ASSERT_TRUE(again);
 	EXPECT_TRUE(again->repairNote().empty()) << again->repairNote();

@@ -79,7 +79,7 @@ protected:
 			m.complete = true;
 			m.stopReason = "duration";
 			// Statistics as the recorder keeps them: those of the journals.
-			auto reader = TakeReader::open(take_, { .repair = false });
+			auto reader = TakeReader::open(take_);
 			ASSERT_TRUE(reader);
 			m.cameras = reader->manifest().cameras;
 			ASSERT_TRUE((*writer)->writeManifest(m));
@@ -184,6 +184,7 @@ TEST_F(Take, RepairsTheManifestOfAKilledWriter)
 		std::ofstream f(framesPath(take_, "a"), std::ios::binary | std::ios::app);
 		f.write("torn", 4);
 	}
+	const auto journalBytes = fs::file_size(journalPath(take_, "a"));
 	auto reader = TakeReader::open(take_);
 	ASSERT_TRUE(reader) << reader.error().message;
 	EXPECT_FALSE(reader->repairNote().empty());
@@ -193,7 +194,14 @@ TEST_F(Take, RepairsTheManifestOfAKilledWriter)
 	EXPECT_EQ(m.cameras[0].frames, 4u);
 	EXPECT_EQ(m.cameras[1].frames, 4u);
 	EXPECT_EQ(m.cameras[1].dropped, 1u);
+	// Reading wrote nothing: the torn ends are still there.
+	EXPECT_EQ(fs::file_size(framesPath(take_, "a")), 4u * 48u + 4u);
+	EXPECT_EQ(fs::file_size(journalPath(take_, "a")), journalBytes);
+	auto changes = repairTake(take_);
+	ASSERT_TRUE(changes) << changes.error().message;
+	EXPECT_FALSE(changes->empty());
 	EXPECT_EQ(fs::file_size(framesPath(take_, "a")), 4u * 48u);
+	EXPECT_EQ(fs::file_size(journalPath(take_, "a")), journalBytes - 11u);
 	// The repair was written: a second open needs none, and reads the same.
 	auto again = TakeReader::open(take_);
 	ASSERT_TRUE(again);
@@ -212,7 +220,7 @@ TEST_F(Take, DropsAJournalRecordWhoseFrameIsCut)
 	// The last frame's bytes lost half their length (its record survived).
 	const auto size = fs::file_size(framesPath(take_, "b"));
 	fs::resize_file(framesPath(take_, "b"), size - 10);
-	auto reader = TakeReader::open(take_, { .repair = false });
+	auto reader = TakeReader::open(take_);
 	ASSERT_TRUE(reader);
 	EXPECT_EQ(reader->manifest().cameras[1].frames, 2u);
 	EXPECT_FALSE(reader->repairNote().empty());
@@ -252,6 +260,29 @@ TEST_F(Take, UnreadableTakesNameTheFile)
 	auto noManifest = TakeReader::open(take_);
 	ASSERT_FALSE(noManifest);
 	EXPECT_NE(noManifest.error().message.find("manifest.json"), std::string::npos);
+}
+
+TEST(TakeManifest, RefusesIdsOutsideTheTakeDuplicatesAndHugeFrames)
+{
+	// Camera ids that would lead out of the take, twice the same id, and a
+	// frame size no camera has are refused before any file is opened.
+	const auto manifestWith = [](const std::string &id, const std::string &id2, int width) {
+		TakeManifest m = twoCameras();
+		m.cameras[0].id = id;
+		m.cameras[1].id = id2;
+		m.cameras[0].width = width;
+		return manifestToJson(m);
+	};
+	for (const auto &[text, expected] :
+	     { std::pair { manifestWith("../outside", "b", 8), "'../outside'" },
+	       std::pair { manifestWith("/etc", "b", 8), "'/etc'" },
+	       std::pair { manifestWith("b", "b", 8), "two cameras share the id 'b'" },
+	       std::pair { manifestWith("a", "b", 20000), "20000x6" } }) {
+		auto bad = manifestFromJson(text, "bad.json");
+		ASSERT_FALSE(bad) << expected;
+		EXPECT_NE(bad.error().message.find(expected), std::string::npos)
+		        << bad.error().message;
+	}
 }
 
 namespace {
@@ -317,7 +348,7 @@ std::vector<std::vector<std::uint32_t>> writeScene(const fs::path &take, TakeMan
 	if (finish) {
 		m.complete = true;
 		m.stopReason = "duration";
-		auto reader = TakeReader::open(take, { .repair = false });
+		auto reader = TakeReader::open(take);
 		EXPECT_TRUE(reader);
 		if (reader)
 			m.cameras = reader->manifest().cameras;
@@ -407,8 +438,11 @@ TEST_F(Take, Ffv1KilledWriterIsRepairedAndKeepsEveryAcknowledgedFrame)
 	ASSERT_TRUE(reader) << reader.error().message;
 	EXPECT_TRUE(reader->manifest().repaired);
 	EXPECT_NE(reader->repairNote().find("b:"), std::string::npos) << reader->repairNote();
-	EXPECT_EQ(fs::file_size(frames), before);
+	EXPECT_EQ(fs::file_size(frames), before + sizes[1][0] / 2);
 	expectScene(*reader, 4);
+	auto changes = repairTake(take_);
+	ASSERT_TRUE(changes) << changes.error().message;
+	EXPECT_EQ(fs::file_size(frames), before);
 	auto again = TakeReader::open(take_);
 	ASSERT_TRUE(again);
 	EXPECT_TRUE(again->repairNote().empty()) << again->repairNote();

@@ -4,7 +4,8 @@
 // Fuzz target: a camera's frame journal (journal.tsj), read by
 // core::TakeReader::open from a take folder: a fixed, valid manifest of one
 // 4x4 mono8 camera with four frames on disk, and the input as its journal.
-// Opened without repair (nothing is written), then every kept frame is read.
+// Opened (a reader never writes), then every kept frame is read and the
+// frames are checked against their checksums.
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -52,7 +53,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
 	using namespace timeslice::core;
 	const auto &dir = takeDir();
 	timeslice::fuzz::writeBytes(journalPath(dir, "cam0"), data, size);
-	auto take = TakeReader::open(dir, TakeReader::OpenOptions { .repair = false });
+	auto take = TakeReader::open(dir);
 	if (!take)
 		return 0;
 	for (const auto &record : take->frames(0)) {
@@ -60,5 +61,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t *data, std::size_t size
 		if (frame && frame->size() != 16)
 			__builtin_trap();
 	}
+	// A frame that reads is never listed as damaged, and the other way round.
+	if (auto damaged = take->damagedFrames(0))
+		for (const auto &record : *damaged)
+			if (take->readFrame(0, record))
+				__builtin_trap();
 	return 0;
 }

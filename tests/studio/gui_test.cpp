@@ -134,7 +134,7 @@ TEST_F(StudioGui, RecordsAFourCameraTakeAndStepsThroughIt)
 	ASSERT_TRUE(waitUntil([&] { return viewer.shown().step == steps - 1; }));
 
 	// The take on disk reads back complete, every frame.
-	auto take = timeslice::core::TakeReader::open(takeDir, { .repair = false });
+	auto take = timeslice::core::TakeReader::open(takeDir);
 	ASSERT_TRUE(take) << take.error().message;
 	EXPECT_TRUE(take->manifest().complete);
 	EXPECT_TRUE(take->repairNote().empty());

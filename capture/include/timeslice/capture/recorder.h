@@ -88,7 +88,13 @@ struct TakeSummary {
 ///
 /// \return The take's summary, also for a take stopped early (see its
 ///         manifest's stopReason).
+/// Frame data and journals are synced on the rig's recording.sync_interval_ms
+/// schedule and once more before the final manifest (see core/take.h). Write
+/// errors that do not stop the take (a camera's "lost" record, its sound, a
+/// failed free-space check) are listed in the manifest's errors.
+///
 /// \retval ErrorCode::InvalidArgument \p takeDir exists, or the rig is invalid.
+/// \retval ErrorCode::Busy Another recorder is writing \p takeDir.
 /// \retval ErrorCode::NotFound A camera's device does not exist.
 /// \retval ErrorCode::IoError The take cannot be created, or a camera fails to start.
 Result<TakeSummary> record(const Rig &rig, const std::filesystem::path &takeDir,

@@ -23,6 +23,10 @@ struct RecordingSettings {
 	std::string layout = "per-camera"; ///< Take folder layout: one folder per camera.
 	int queueDepth = 16; ///< Frames buffered per camera before frames are dropped.
 	std::uint64_t minFreeMb = 512; ///< Recording stops cleanly below this much free disk.
+	/// Frame data and journals are synced to the disk this often (data
+	/// first); a power cut loses at most about this long of acknowledged
+	/// frames. 0: after every frame (slowest, safest).
+	int syncIntervalMs = 200;
 	SourceLocation where; ///< The "recording:" entry.
 };
 

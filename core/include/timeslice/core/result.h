@@ -16,6 +16,7 @@ enum class ErrorCode {
 	InvalidData, ///< A file exists but its content is not what it claims to be.
 	Unsupported, ///< The request is valid but this build cannot do it.
 	Cancelled, ///< The caller asked to stop.
+	Busy, ///< Another process holds what is asked for (a take being recorded).
 };
 
 /// \brief An expected failure: a code plus a message for the user that names

@@ -7,13 +7,16 @@
 //
 //   <take>/manifest.json          versioned JSON: rig snapshot, start time,
 //                                 per-camera statistics (written atomically)
+//   <take>/recorder.lock          held (an open file description lock) by
+//                                 the recorder while it writes the take
 //   <take>/<camera id>/frames.raw append-only, fixed-size raw frames
 //                                 (storage "raw"), or
 //   <take>/<camera id>/frames.ffv1 append-only FFV1 packets, one per frame
 //                                 (storage "ffv1", lossless)
-//   <take>/<camera id>/journal.tsj one 48-byte record per frame (sequence,
-//                                 device and host timestamps, byte offset and
-//                                 size), written right after the frame bytes
+//   <take>/<camera id>/journal.tsj one 56-byte record per frame (sequence,
+//                                 device and host timestamps, byte offset,
+//                                 size and the XXH3-64 of the stored bytes),
+//                                 written right after the frame bytes
 //
 // FFV1 storage encodes each frame through libavcodec as an intra-only packet
 // (gop_size 1, FFV1 version 1, one slice, one thread: every packet is a key
@@ -35,12 +38,31 @@
 // record is written with one write(2) after the frame's bytes, so a process
 // killed at any moment leaves every acknowledged frame readable. Dropped
 // frames and a lost camera are journal records too, so the manifest can be
-// rebuilt from the journals alone (TakeReader::open repairs it).
+// rebuilt from the journals alone (repairTake()).
+//
+// Durability. A killed process loses nothing acknowledged; a power cut or
+// kernel crash loses what the page cache held. The writer syncs each
+// camera's frame store and then its journal (fdatasync, data first) once
+// TakeWriterOptions::syncInterval has passed since the last sync (the rig's
+// recording.sync_interval_ms; 0 syncs after every frame), when a camera
+// idles, and when the take is closed; every folder is synced after a name
+// is created or renamed in it. A power cut therefore loses at most the
+// frames acknowledged in the last sync interval plus the time one sync
+// takes. Whatever survives of those is checked against its journal
+// checksum: a frame whose bytes the cut zeroed reads as damaged, never as
+// good.
+//
+// Readers never write: TakeReader::open() rebuilds what a killed recorder
+// left unsaid in memory only, and a take still held by its recorder is read
+// as far as it is journalled. repairTake() is the one function that trims
+// torn tails and rewrites a manifest.
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -117,6 +139,9 @@ struct JournalRecord {
 	std::uint64_t offset = 0; ///< Byte offset in the frame store (Frame only).
 	std::uint32_t size =
 	        0; ///< Bytes in the frame store (Frame only): the frame, or its packet.
+	/// XXH3-64 of the stored bytes (Frame only); 0 in takes of manifest
+	/// version 1, whose journals carry no data checksum.
+	std::uint64_t checksum = 0;
 };
 
 /// \brief A gap in a camera's frames: frames the take does not hold.
@@ -177,9 +202,10 @@ struct TakeSlate {
 	bool operator==(const TakeSlate &) const = default;
 };
 
-/// \brief The manifest of a take (manifest.json, "version": 1).
+/// \brief The manifest of a take (manifest.json, "version": 2; version 1,
+/// written before journals carried data checksums, is read too).
 struct TakeManifest {
-	static constexpr int kVersion = 1;
+	static constexpr int kVersion = 2;
 	int version = kVersion;
 	std::string name;
 	std::string startTimeUtc; ///< ISO 8601, e.g. "2026-12-12T16:00:00Z".
@@ -193,6 +219,12 @@ struct TakeManifest {
 	bool repaired = false; ///< Statistics were rebuilt from the journals.
 	std::string stopReason; ///< Why recording stopped ("duration", "interrupted", ...).
 	TakeSlate slate; ///< Scene, shot, take number and notes (JSON "slate", optional).
+	/// The sync schedule the take was written with, milliseconds (JSON
+	/// "sync_interval_ms"; -1: not recorded, as in version 1).
+	int syncIntervalMs = -1;
+	/// Write errors met while recording (JSON "errors"), each naming the
+	/// file and the system's reason; empty for a take written cleanly.
+	std::vector<std::string> errors;
 	std::vector<TakeCamera> cameras;
 };
 
@@ -204,6 +236,16 @@ std::string manifestToJson(const TakeManifest &manifest);
 ///         version (of the manifest, or of its slate).
 Result<TakeManifest> manifestFromJson(const std::string &text, const std::string &source);
 
+/// \brief How a TakeWriter makes what it writes durable.
+struct TakeWriterOptions {
+	/// Each camera's frame store and journal are synced (data first) once
+	/// this long has passed since its last sync; 0: after every frame.
+	std::chrono::milliseconds syncInterval { 200 };
+	/// The schedule's clock in nanoseconds (default CLOCK_MONOTONIC); tests
+	/// give their own to cut a take at a known moment.
+	std::function<std::int64_t()> clock;
+};
+
 /// \brief Writes one camera's frames and journal. Not thread-safe: one
 /// writer thread per camera. Closes its files on destruction.
 class TakeCameraWriter
@@ -214,12 +256,14 @@ public:
 	~TakeCameraWriter();
 
 	/// \brief Appends one frame: its bytes (raw) or its FFV1 packet (ffv1)
-	/// to the frame store, then its journal record. When this returns
-	/// success the frame is acknowledged.
+	/// to the frame store, then its journal record with the checksum of the
+	/// stored bytes; then syncs both if the schedule says so. When this
+	/// returns success the frame is acknowledged.
 	/// \param[in] size Must equal frameBytes() of the camera.
-	/// \return The journal record written (offset and size of the stored bytes).
-	/// \retval ErrorCode::IoError A write failed (the message says why, e.g.
-	///         "No space left on device"); the frame is not acknowledged.
+	/// \return The journal record written (offset, size and checksum of the stored bytes).
+	/// \retval ErrorCode::IoError A write or sync failed (the message says
+	///         why, e.g. "No space left on device"); a frame whose write
+	///         failed is not acknowledged.
 	/// \retval ErrorCode::InvalidData The FFV1 encoder refused the frame.
 	Result<JournalRecord> writeFrame(std::uint64_t sequence, std::int64_t deviceNs,
 	                                 std::int64_t hostNs, const std::uint8_t *data,
@@ -233,13 +277,31 @@ public:
 	/// message goes into the manifest's gap, not the journal).
 	Result<void> recordLost(std::int64_t hostNs);
 
+	/// \brief Syncs the frame store, then the journal, to the disk.
+	/// \retval ErrorCode::IoError A sync failed; the message names the file.
+	Result<void> sync();
+	/// \brief sync() if the schedule's interval has passed since the last
+	/// one and anything was written since (for a writer that idles).
+	Result<void> syncIfDue();
+
+	/// \brief What the last sync made durable.
+	struct Durable {
+		std::uint64_t frameStoreBytes = 0;
+		std::uint64_t journalBytes = 0;
+		std::uint64_t records = 0; ///< Journal records (of every kind).
+		std::int64_t atNs = 0; ///< The schedule's clock at the sync.
+	};
+	const Durable &durable() const { return durable_; }
+
 	/// \brief Bytes written to the frame store so far.
 	std::uint64_t bytesWritten() const { return offset_; }
 
 private:
 	friend class TakeWriter;
-	TakeCameraWriter(int framesFd, int journalFd, std::size_t frameSize);
+	TakeCameraWriter(int framesFd, int journalFd, std::size_t frameSize,
+	                 const TakeWriterOptions &options);
 	Result<void> appendRecord(const JournalRecord &record);
+	std::int64_t now() const;
 
 	std::unique_ptr<internal::Ffv1Encoder> encoder_; ///< Set for storage "ffv1".
 	std::vector<std::uint8_t> packet_; ///< The last FFV1 packet (reused buffer).
@@ -248,31 +310,40 @@ private:
 	int journalFd_ = -1;
 	std::size_t frameSize_ = 0;
 	std::uint64_t offset_ = 0;
+	std::uint64_t journalBytes_ = 0;
+	std::uint64_t records_ = 0;
+	TakeWriterOptions options_;
+	Durable durable_;
 	std::string journalPath_;
 	std::string framesPath_;
 };
 
 /// \brief Creates a take folder and writes it. The folder must not exist
-/// (a take is never overwritten); its parent is created if needed.
+/// (a take is never overwritten); its parent is created if needed. The
+/// writer holds the take's recorder lock until it is destroyed.
 class TakeWriter
 {
 public:
 	/// \brief Creates \p dir with one sub-folder per camera and an initial
-	/// manifest (complete = false).
+	/// manifest (complete = false), takes the recorder's lock, and syncs the
+	/// new files' names to the disk.
 	/// \retval ErrorCode::InvalidArgument \p dir exists already, or two
 	///         cameras share an id, or a camera id is not a plain name, or
 	///         the storage is unknown or its FFV1 options are out of range.
+	/// \retval ErrorCode::Busy Another recorder is writing \p dir.
 	/// \retval ErrorCode::Unsupported Storage "ffv1" in a build without FFmpeg.
 	/// \retval ErrorCode::IoError A folder or file cannot be created.
 	static Result<std::unique_ptr<TakeWriter>> create(const std::filesystem::path &dir,
-	                                                  const TakeManifest &manifest);
+	                                                  const TakeManifest &manifest,
+	                                                  const TakeWriterOptions &options = {});
 
 	~TakeWriter();
 
 	/// \brief The writer of camera \p index (order of the manifest).
 	TakeCameraWriter &camera(std::size_t index) { return *cameras_[index]; }
 
-	/// \brief Rewrites manifest.json atomically (temporary file + rename).
+	/// \brief Rewrites manifest.json atomically (temporary file, sync,
+	/// rename, sync of the folder).
 	Result<void> writeManifest(const TakeManifest &manifest);
 
 	/// \brief The take folder.
@@ -281,41 +352,42 @@ public:
 private:
 	TakeWriter() = default;
 	std::filesystem::path dir_;
+	int lockFd_ = -1;
 	std::vector<std::unique_ptr<TakeCameraWriter>> cameras_;
 };
 
 /// \brief Statistics of a journal: what TakeCamera holds, from the records.
 void statsFromJournal(const std::vector<JournalRecord> &records, TakeCamera &camera);
 
-/// \brief Opens a take for reading.
+/// \brief Opens a take for reading; never writes.
 class TakeReader
 {
 public:
-	/// \brief Options of open().
-	struct OpenOptions {
-		/// Rebuild and rewrite the manifest when it disagrees with the
-		/// journals (a killed recorder), and trim torn records.
-		bool repair = true;
-	};
-
 	/// \brief Opens the take in \p dir: reads manifest.json and every
-	/// camera's journal; a torn last journal record, and journal records
-	/// whose frame bytes are not all on disk, are left out.
+	/// camera's journal. Journal records that do not check out (a torn tail,
+	/// a zeroed page), and frame records whose bytes are not all on disk, are
+	/// left out; a take its recorder did not close has its statistics
+	/// rebuilt from the journals, in memory (repairNote() says what
+	/// repairTake() would change). A take whose recorder still holds its
+	/// lock is read as far as it is journalled (recording()).
 	/// \retval ErrorCode::NotFound \p dir or its manifest.json does not exist.
 	/// \retval ErrorCode::InvalidData The manifest or a journal is corrupt;
 	///         the message names the file.
-	static Result<TakeReader> open(const std::filesystem::path &dir, OpenOptions options);
-	/// \brief open() with default options (repair on).
-	static Result<TakeReader> open(const std::filesystem::path &dir)
-	{
-		return open(dir, OpenOptions {});
-	}
+	static Result<TakeReader> open(const std::filesystem::path &dir);
 
 	const TakeManifest &manifest() const { return manifest_; }
 	/// \brief The take folder.
 	const std::filesystem::path &dir() const { return dir_; }
-	/// \brief What open() repaired (empty when nothing needed it).
+	/// \brief What repairTake() would change (empty when the take's files
+	/// agree with its manifest, and while it is being recorded).
 	const std::string &repairNote() const { return repairNote_; }
+	/// \brief Whether a live recorder holds the take (its files still grow).
+	bool recording() const { return !recorder_.empty(); }
+	/// \brief Who records it ("pid 123 on host"); empty when nobody does.
+	const std::string &recorder() const { return recorder_; }
+	/// \brief Whether camera \p camera's journal holds data checksums
+	/// (manifest version 2 and later).
+	bool hasChecksums(std::size_t camera) const { return journalVersions_[camera] >= 2; }
 	/// \brief Index of the camera named \p id.
 	/// \retval ErrorCode::NotFound No such camera; the message lists the ids.
 	Result<std::size_t> cameraIndex(std::string_view id) const;
@@ -326,21 +398,60 @@ public:
 	}
 	/// \brief Frame records of camera \p camera (kind Frame only, in order).
 	std::vector<JournalRecord> frames(std::size_t camera) const;
-	/// \brief Reads the raw bytes of \p record of camera \p camera (an FFV1
-	/// packet is decoded: the result is the frame as it was written).
+	/// \brief Reads the raw bytes of \p record of camera \p camera, checked
+	/// against the journal's checksum (an FFV1 packet is checked, then
+	/// decoded: the result is the frame as it was written).
 	/// \retval ErrorCode::IoError The frame store cannot be read; the message names it.
-	/// \retval ErrorCode::InvalidData An FFV1 packet does not decode.
+	/// \retval ErrorCode::InvalidData The frame is damaged (its bytes do not
+	///         match its checksum), or an FFV1 packet does not decode.
 	Result<std::vector<std::uint8_t>> readFrame(std::size_t camera,
 	                                            const JournalRecord &record) const;
 	/// \brief readFrame() as an owning cv::Mat (see frameMat()).
 	Result<cv::Mat> readFrameMat(std::size_t camera, const JournalRecord &record) const;
+	/// \brief The bytes of \p record as stored (the raw frame, or its FFV1
+	/// packet undecoded), checked against the journal's checksum.
+	/// \retval ErrorCode::IoError The frame store cannot be read.
+	/// \retval ErrorCode::InvalidData The bytes do not match their checksum.
+	Result<std::vector<std::uint8_t>> readStored(std::size_t camera,
+	                                             const JournalRecord &record) const;
+	/// \brief The frames of camera \p camera whose stored bytes do not match
+	/// their checksum (reads every frame; none for a journal without checksums).
+	/// \retval ErrorCode::IoError The frame store cannot be read.
+	Result<std::vector<JournalRecord>> damagedFrames(std::size_t camera) const;
 
 private:
+	friend Result<std::vector<std::string>> repairTake(const std::filesystem::path &dir);
+
 	std::filesystem::path dir_;
 	TakeManifest manifest_;
 	std::vector<std::vector<JournalRecord>> journals_;
+	std::vector<int> journalVersions_;
 	std::string repairNote_;
+	std::string recorder_;
+	/// Per camera: the journal must be rewritten (records left out inside
+	/// it), or only trimmed to \c journalKeep_ bytes; the frame store
+	/// trimmed to \c frameStoreKeep_ bytes.
+	std::vector<bool> journalRewrite_;
+	std::vector<std::uint64_t> journalKeep_;
+	std::vector<std::uint64_t> frameStoreKeep_;
+	std::vector<std::uint64_t> journalFileBytes_;
+	std::vector<std::uint64_t> frameStoreFileBytes_;
 };
+
+/// \brief Who is recording the take in \p dir ("pid 123 on host"), or
+/// nothing when no live recorder holds its lock. Writes nothing.
+std::optional<std::string> takeRecorder(const std::filesystem::path &dir);
+
+/// \brief Repairs the take in \p dir after a recorder that did not close it:
+/// trims journal records without their frame and torn bytes, trims frame
+/// bytes that no record acknowledges, and rewrites the manifest from the
+/// journals. Every frame the journals acknowledge and whose bytes are on
+/// disk is kept (damaged ones stay listed as damaged).
+/// \return What was changed, one line each (empty: nothing needed it).
+/// \retval ErrorCode::Busy A recorder still holds the take.
+/// \retval ErrorCode::IoError A file cannot be trimmed or rewritten.
+/// \retval ErrorCode::NotFound, ErrorCode::InvalidData As TakeReader::open().
+Result<std::vector<std::string>> repairTake(const std::filesystem::path &dir);
 
 /// \brief The journal file of camera \p id in take \p dir.
 std::filesystem::path journalPath(const std::filesystem::path &dir, std::string_view id);
