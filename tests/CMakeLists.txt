@@ -60,9 +60,13 @@ if(TARGET timeslice_studio)
   endif()
 endif()
 
-# Mesa (llvmpipe) leaks a little at exit, which LeakSanitizer would report:
-# the suites that create GL contexts run without leak detection.
-set_property(TEST effects/gl_renderer app/cli app/view app/lattice app/demo APPEND PROPERTY
+# Mesa (llvmpipe) leaks a little at exit, which LeakSanitizer would report,
+# and its threads at exit now and then crash LeakSanitizer's tracer under
+# load ("Tracer caught signal 11", google/sanitizers#1353): the suites that
+# create GL contexts (themselves, or through the timeslice commands they
+# run) run without leak detection.
+set_property(TEST effects/gl_renderer app/cli app/view app/lattice app/demo app/render
+  app/render_audio APPEND PROPERTY
   ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 
 # A shader file missing at build time stops the embedding step with its name.

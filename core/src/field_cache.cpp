@@ -1243,6 +1243,24 @@ Result<std::size_t> FieldCache::sweepTemporaries()
 		fs::directory_iterator files(folders->path(), inner);
 		for (; !inner && files != fs::directory_iterator(); files.increment(inner)) {
 			const fs::path &file = files->path();
+			// A writer killed between putting its entry in place and
+			// releasing its lease leaves a lease beside a finished entry,
+			// which no taker will ever break: gone once it is stale.
+			if (file.extension() == ".lease") {
+				fs::path entry = file;
+				entry.replace_extension(".exr");
+				struct stat st = {};
+				auto lease = readLease(file);
+				if (::stat(entry.c_str(), &st) == 0 && S_ISREG(st.st_mode) &&
+				    lease && *lease &&
+				    isStale(**lease, state_->options().leaseTimeout)) {
+					auto broken = breakStale(file, **lease,
+					                         state_->options().leaseTimeout);
+					if (broken && *broken == BreakResult::Broken)
+						++removed;
+				}
+				continue;
+			}
 			if (file.filename().string().find(".tmp") == std::string::npos)
 				continue;
 			struct stat st = {};

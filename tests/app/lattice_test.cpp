@@ -283,11 +283,17 @@ TEST_F(LatticeCli, RenderReproducesNodesAndRefusesSamplesOutside)
 TEST_F(LatticeCli, CorruptFieldsAndMissingFieldsAreNamed)
 {
 	const fs::path take = record("t", 2, 3);
-	ASSERT_EQ(run("solve " + take.string() + " --preset flow -q").exitCode, 0);
+	{
+		const ShellRun done = run("solve " + take.string() + " --preset flow -q");
+		ASSERT_EQ(done.exitCode, 0) << done.output;
+	}
 	const fs::path out = dir_ / "v.png";
 	const std::string args =
 	        "lattice render " + take.string() + " --s 0.5 --t 0.05 --preset flow -q -o ";
-	ASSERT_EQ(run(args + out.string() + " --no-solve").exitCode, 0);
+	{
+		const ShellRun done = run(args + out.string() + " --no-solve");
+		ASSERT_EQ(done.exitCode, 0) << done.output;
+	}
 	// Corrupt every cached field: flip bytes in the middle of each file.
 	for (const auto &e : fs::recursive_directory_iterator(take / "fields"))
 		if (e.path().extension() == ".exr") {

@@ -347,7 +347,10 @@ TEST_F(Render, MissingFieldsWithNoSolve)
 	              { "--no-solve: the field of", "is not in the cache" });
 	EXPECT_EQ(cachedFields(take_), 0u);
 	// Solved, the same render succeeds without solving.
-	ASSERT_EQ(render(slow, "b.mkv", "-q").exitCode, 0);
+	{
+		const ShellRun done = render(slow, "b.mkv", "-q");
+		ASSERT_EQ(done.exitCode, 0) << done.output;
+	}
 	const ShellRun again = render(slow, "c.mkv", "--no-solve -q");
 	EXPECT_EQ(again.exitCode, 0) << again.output;
 	EXPECT_TRUE(fs::exists(out_ / "c.mkv"));
@@ -384,7 +387,10 @@ TEST_F(Render, FullDisk)
 	// EFBIG, as a full disk would with ENOSPC: the write fails, the signal
 	// that would kill the process is ignored.
 	const fs::path slow = slowShot();
-	ASSERT_EQ(render(slow, "whole.mkv", "-q").exitCode, 0);
+	{
+		const ShellRun done = render(slow, "whole.mkv", "-q");
+		ASSERT_EQ(done.exitCode, 0) << done.output;
+	}
 	ASSERT_GT(fs::file_size(out_ / "whole.mkv"), 1'000'000u);
 	const auto before = filesUnder(out_);
 	// (MKV and MOV: megabytes; each image of a sequence, or this MP4, stays
@@ -414,7 +420,10 @@ TEST_F(Render, SidecarInTheWay)
 	EXPECT_EQ(cachedFields(take_), 0u) << "refused before any solve";
 
 	// Appearing while the clip is rendered: the clip is not put in place.
-	ASSERT_EQ(render(slow, "solved.mkv", "-q").exitCode, 0);
+	{
+		const ShellRun done = render(slow, "solved.mkv", "-q");
+		ASSERT_EQ(done.exitCode, 0) << done.output;
+	}
 	const std::set<std::string> before = filesUnder(out_);
 	Background job({ "render", slow.string(), "-o", (out_ / "b.mkv").string(), "--preset",
 	                 "flow", "--no-solve" },
@@ -434,7 +443,10 @@ TEST_F(Render, SidecarInTheWay)
 TEST_F(Render, CtrlCWhileRendering)
 {
 	const fs::path slow = slowShot();
-	ASSERT_EQ(render(slow, "solved.mkv", "-q").exitCode, 0);
+	{
+		const ShellRun done = render(slow, "solved.mkv", "-q");
+		ASSERT_EQ(done.exitCode, 0) << done.output;
+	}
 	const std::set<std::string> before = filesUnder(out_);
 	for (const std::string clip : { "c.mkv", "c.mp4", "c_%04d.exr" }) {
 		Background job({ "render", slow.string(), "-o", (out_ / clip).string(), "--preset",

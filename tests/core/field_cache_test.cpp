@@ -929,6 +929,46 @@ TEST_F(FieldCacheTest, SweepRemovesAtOnceWhatAGoneProcessOfThisMachineLeft)
 	EXPECT_TRUE(cache.load(key));
 }
 
+TEST_F(FieldCacheTest, SweepRemovesTheLeaseAGoneWriterLeftBesideItsFinishedEntry)
+{
+	FieldCache cache = openCache();
+	const FieldKey done = keyOf(13), open = keyOf(14);
+	auto a = cache.tryLease(done, "killed");
+	auto b = cache.tryLease(open, "killed");
+	ASSERT_TRUE(a && *a && b && *b);
+	ASSERT_TRUE(cache.store(done, pairOf(13)));
+	// Both leases as a writer killed right then would have left them: its
+	// pid (a child that has ended) in place of ours, in files of their own.
+	const pid_t child = ::fork();
+	ASSERT_GE(child, 0);
+	if (child == 0)
+		_exit(0);
+	int status = 0;
+	ASSERT_EQ(::waitpid(child, &status, 0), child);
+	const std::string pid = "\"pid\":" + std::to_string(::getpid());
+	for (const FieldKey &key : { done, open }) {
+		std::string text = readText(cache.leasePath(key));
+		const auto at = text.find(pid);
+		ASSERT_NE(at, std::string::npos) << text;
+		text.replace(at, pid.size(), "\"pid\":" + std::to_string(child));
+		const fs::path moved = cache.leasePath(key).string() + ".rewritten";
+		writeText(moved, text);
+		fs::rename(moved, cache.leasePath(key));
+	}
+	a->reset(); // the leases are not theirs any more: left in place
+	b->reset();
+	ASSERT_TRUE(fs::exists(cache.leasePath(done)));
+	ASSERT_TRUE(fs::exists(cache.leasePath(open)));
+	auto removed = cache.sweepTemporaries();
+	ASSERT_TRUE(removed) << removed.error().message;
+	EXPECT_EQ(*removed, 1u);
+	EXPECT_FALSE(fs::exists(cache.leasePath(done)));
+	EXPECT_TRUE(cache.load(done));
+	// The other stays for a taker to break (its pair is still to solve).
+	EXPECT_TRUE(fs::exists(cache.leasePath(open)));
+	EXPECT_EQ(cache.state(open), EntryState::Missing);
+}
+
 // ---------------------------------------------------------------- leases
 
 /// A lease file as another machine's process would have written it.

@@ -294,7 +294,9 @@ public:
 	/// killed writer or lease breaker left behind: at once where the writer
 	/// was a process of this machine that is gone (its name says which), and
 	/// otherwise once older than FieldCacheOptions::temporaryMaxAge, since a
-	/// younger one may belong to a live writer on another machine.
+	/// younger one may belong to a live writer on another machine. Also
+	/// removes a stale lease beside a finished entry (its writer was killed
+	/// after putting the entry in place).
 	/// \return How many files were removed.
 	/// \retval ErrorCode::IoError The folder cannot be listed.
 	Result<std::size_t> sweepTemporaries();
