@@ -457,6 +457,11 @@ Result<double> earthMoversDistance(std::span<const float> a, std::span<const flo
 		return makeError(ErrorCode::InvalidArgument,
 		                 "earthMoversDistance: histograms must have the same length n and "
 		                 "groundDistance must be an n x n CV_32F matrix");
+	// The exact solver keeps its state in fixed arrays sized for the palette.
+	if (n > kMaxPalette)
+		return makeError(ErrorCode::InvalidArgument,
+		                 "earthMoversDistance: " + std::to_string(n) + " bins, at most " +
+		                         std::to_string(kMaxPalette));
 	double massA = 0.0, massB = 0.0;
 	for (int i = 0; i < n; ++i) {
 		if (!(a[i] >= 0.0f) || !(b[i] >= 0.0f))

@@ -286,6 +286,15 @@ TEST(Edglets, EmdRejectsUnequalMassAndBadSizes)
 	const auto ok = earthMoversDistance(a, d, cost);
 	ASSERT_TRUE(ok.has_value());
 	EXPECT_NEAR(*ok, 0.5, 1e-6);
+	// More bins than the largest palette: refused, never written past the
+	// solver's arrays.
+	const cv::Mat wide = cv::Mat::ones(65, 65, CV_32F) - cv::Mat::eye(65, 65, CV_32F);
+	std::vector<float> e(65, 0.0f), f(65, 0.0f);
+	e[0] = f[64] = 1.0f;
+	const auto tooWide = earthMoversDistance(e, f, wide);
+	ASSERT_FALSE(tooWide.has_value());
+	EXPECT_NE(tooWide.error().message.find("65 bins, at most 64"), std::string::npos)
+	        << tooWide.error().message;
 }
 
 TEST(Edglets, ValidateRejectsBadValues)

@@ -81,11 +81,12 @@ struct EdgletSet {
 /// inequality), as the Compass operator's d(i,j) = 1 - exp(-|ci - cj| / gamma)
 /// is: the mass min(a_i, b_i) then stays in place at zero cost and only the
 /// residual is transported, solved exactly by successive shortest paths.
-/// \param[in] a,b Non-negative bin masses, same length n, equal totals.
+/// \param[in] a,b Non-negative bin masses, same length n (at most 64, the
+/// largest palette), equal totals.
 /// \param[in] groundDistance n x n CV_32F cost matrix.
 /// \return Minimal transport cost divided by the mass (as cv::EMD reports it);
 /// 0 when both histograms are empty.
-/// \retval ErrorCode::InvalidArgument Sizes disagree, a mass is negative, or
+/// \retval ErrorCode::InvalidArgument Sizes disagree or exceed 64, a mass is negative, or
 /// the totals differ by more than 1e-4 relative.
 Result<double> earthMoversDistance(std::span<const float> a, std::span<const float> b,
                                    const cv::Mat &groundDistance);
