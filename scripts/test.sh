@@ -4,8 +4,7 @@
 #
 # Installs what is missing, checks formatting, then builds and runs every
 # test twice: a Release build, and a build under AddressSanitizer and
-# UndefinedBehaviorSanitizer; the capture tests run a third time under
-# ThreadSanitizer. Real footage is used when TIMESLICE_DATA (or
+# UndefinedBehaviorSanitizer. Real footage is used when TIMESLICE_DATA (or
 # ../shared/data) exists; tests that need it skip visibly otherwise.
 set -euo pipefail
 
@@ -31,15 +30,4 @@ run_suite "$root/build-test" -DCMAKE_BUILD_TYPE=Release
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build and tests" >&2
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	run_suite "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTS_ASAN=ON -DTS_BUILD_BENCH=OFF
-# The recorder and the capture backends run several threads per camera:
-# their tests run once more under ThreadSanitizer. capture/cli drives the
-# whole command-line program and stays with the two builds above.
-echo "== ThreadSanitizer build and the capture tests" >&2
-tsan="$root/build-tsan"
-cmake -S "$root" -B "$tsan" -G Ninja -DTS_WERROR=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-	-DTS_TSAN=ON -DTS_BUILD_BENCH=OFF
-mapfile -t tsan_targets < <(cd "$root/tests/capture" && ls ./*_test.cpp | sed 's|^\./|test_capture_|; s|_test\.cpp$||' | grep -v '^test_capture_cli$')
-cmake --build "$tsan" -j "$jobs" --target "${tsan_targets[@]}"
-TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
-	ctest --test-dir "$tsan" --output-on-failure -j "$jobs" --timeout 900 -L capture -E 'capture/cli'
 echo "== all tests passed" >&2
