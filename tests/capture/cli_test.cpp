@@ -3,6 +3,7 @@
 //
 // The capture commands run as a user would: timeslice cameras, record,
 // take info and take frames; failures name the culprit and leave nothing.
+#include <cctype>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -11,7 +12,6 @@
 #include <fstream>
 #include <iterator>
 #include <map>
-#include <regex>
 #include <string>
 #include <thread>
 
@@ -250,6 +250,20 @@ bool waitForRecords(const fs::path &take, const std::string &camera, std::uintma
 	return false;
 }
 
+/// Whether \p output says "trimmed N<what>" for some number N.
+bool saysTrimmed(const std::string &output, const std::string &what)
+{
+	const std::string word = "trimmed ";
+	for (auto at = output.find(word); at != std::string::npos; at = output.find(word, at + 1)) {
+		std::size_t end = at + word.size();
+		while (end < output.size() && std::isdigit(static_cast<unsigned char>(output[end])))
+			++end;
+		if (end > at + word.size() && output.compare(end, what.size(), what) == 0)
+			return true;
+	}
+	return false;
+}
+
 /// Every file under \p dir with its bytes.
 std::map<std::string, std::string> filesOf(const fs::path &dir)
 {
@@ -338,11 +352,8 @@ TEST_F(CaptureCli, TakeRepairOfAKilledRecordingKeepsEveryWholeFrame)
 	const CliRun repair = run("take repair " + take.string());
 	ASSERT_EQ(repair.exitCode, 0) << repair.output;
 	// (A kill that landed mid-write leaves more than what was added here.)
-	EXPECT_TRUE(std::regex_search(repair.output, std::regex("trimmed [0-9]+ torn bytes")))
-	        << repair.output;
-	EXPECT_TRUE(std::regex_search(
-	        repair.output,
-	        std::regex("trimmed [0-9]+ bytes after the last acknowledged frame")))
+	EXPECT_TRUE(saysTrimmed(repair.output, " torn bytes")) << repair.output;
+	EXPECT_TRUE(saysTrimmed(repair.output, " bytes after the last acknowledged frame"))
 	        << repair.output;
 	const CliRun info = run("take info " + take.string() + " --json", true);
 	ASSERT_EQ(info.exitCode, 0) << info.output;
