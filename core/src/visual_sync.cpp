@@ -62,13 +62,15 @@ double litShare(double t, double e, double onset, double end)
 	return std::max(0.0, std::min(to, end) - std::max(from, onset)) / e;
 }
 
-/// One run of same-signed frame-to-frame changes: differences first..last
-/// (difference i is level[i + 1] - level[i]), so frames first..last + 1.
+/// One edge: differences first..last, one or two of a run of same-signed
+/// frame-to-frame changes (difference i is level[i + 1] - level[i]), so
+/// frames first..last + 1.
 struct Edge {
 	int first = 0;
 	int last = 0;
 	int sign = 0;
-	double size = 0; ///< Sum of the differences, less the median difference.
+	/// Sum of the edge's differences, less the median difference.
+	double size = 0;
 };
 
 /// The frames an event's edges span and its fit window.
@@ -385,13 +387,41 @@ std::vector<Edge> findEdges(const BrightnessSeries &series, const VisualEventOpt
 		e.first = static_cast<int>(i);
 		e.sign = v > 0 ? 1 : -1;
 		while (i < d.size() && std::abs(d[i] - drift) > low &&
-		       (d[i] - drift > 0 ? 1 : -1) == e.sign) {
-			e.size += d[i] - drift;
+		       (d[i] - drift > 0 ? 1 : -1) == e.sign)
 			++i;
-		}
 		e.last = static_cast<int>(i) - 1;
-		if (std::abs(e.size) >= threshold)
-			edges.push_back(e);
+		// A light switched on or off changes at most two differences (the
+		// one frame whose exposure straddles it). In a longer run the rest
+		// is the scene moving, so the edge is the pair (or single
+		// difference) that departs most from the run's other differences
+		// (their median, per difference), and a run whose pairs all go
+		// with the rest (a panel darkening the view over several frames,
+		// say) is no edge. A pair that is the whole run departs from the
+		// drift.
+		Edge sharp = e;
+		double contrast = 0;
+		for (int k = e.first; k <= e.last; ++k)
+			for (int j = k; j <= std::min(k + 1, e.last); ++j) {
+				double sum = 0;
+				std::vector<double> rest;
+				for (int m = e.first; m <= e.last; ++m) {
+					const double dm = d[static_cast<std::size_t>(m)];
+					if (m >= k && m <= j)
+						sum += dm;
+					else
+						rest.push_back(dm);
+				}
+				const double slope = rest.empty() ? drift : median(rest);
+				const double departure = (sum - slope * (j - k + 1)) * e.sign;
+				if (departure > contrast) {
+					contrast = departure;
+					sharp.first = k;
+					sharp.last = j;
+					sharp.size = sum - drift * (j - k + 1);
+				}
+			}
+		if (contrast >= threshold)
+			edges.push_back(sharp);
 	}
 	return edges;
 }

@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 // Copyright (C) 2026 The Timeslice authors
 //
-// `timeslice demo`, README's main job, at a small size: it records, aligns,
-// renders its three clips and a contact sheet, and each clip reads back
-// with the frames and rate its shot asks for.
+// `timeslice demo`, README's main job, at README's settings but for the
+// solver preset (which changes how fields are solved, not the take or its
+// alignment): it records, aligns by the flash to within a tenth of a frame
+// interval of the rig's true start offsets, renders its three clips and a
+// contact sheet, and each clip reads back with the frames and rate its
+// shot asks for.
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -20,9 +23,28 @@ TEST(Demo, WritesItsClipsAndContactSheet)
 	fs::remove_all(out);
 	// The flow preset keeps the test quick; README's demo uses the default.
 	const auto r = timeslice::test::runShell(timeslice::test::builtProgram().string() +
-	                                         " demo --out " + out.string() +
-	                                         " --width 128 --preset flow");
+	                                         " demo --out " + out.string() + " --preset flow");
 	ASSERT_EQ(r.exitCode, 0) << r.output;
+	// The virtual cameras start at known offsets (their first device
+	// timestamps); the flash must put them back on one clock to within
+	// 4 ms of those (25 fps: a tenth of a frame interval).
+	{
+		std::ifstream manifestIn(out / "take" / "manifest.json");
+		const auto manifest = nlohmann::json::parse(manifestIn);
+		std::ifstream alignmentIn(out / "take" / "alignment.json");
+		const auto alignment = nlohmann::json::parse(alignmentIn);
+		const auto &cameras = manifest["cameras"];
+		ASSERT_EQ(alignment["cameras"].size(), cameras.size());
+		const double first0 = cameras[0]["first_device_ns"].get<double>();
+		for (std::size_t c = 0; c < cameras.size(); ++c) {
+			const auto &a = alignment["cameras"][c];
+			ASSERT_EQ(a["id"], cameras[c]["id"]);
+			EXPECT_EQ(a["method"], "visual") << a["id"];
+			const double truth =
+			        (cameras[c]["first_device_ns"].get<double>() - first0) * 1e-6;
+			EXPECT_NEAR(a["offset_ms"].get<double>(), truth, 4.0) << a["id"];
+		}
+	}
 	for (const char *clip : { "frozen_moment", "time_ramp", "long_exposure" }) {
 		const fs::path mp4 = out / (std::string(clip) + ".mp4");
 		ASSERT_TRUE(fs::exists(mp4)) << r.output;

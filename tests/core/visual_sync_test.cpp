@@ -236,6 +236,34 @@ TEST(VisualSync, ASlowDriftAndNoiseMoveTheOnsetLittle)
 	}
 }
 
+TEST(VisualSync, ASceneDarkeningOverSeveralFramesIsNotAnEvent)
+{
+	// The scene brightens a little, a panel moving into view darkens it by
+	// 2.7 levels a frame for six frames up to a 60 ms flash, and it
+	// brightens again after (as on the demo rig's cameras): the darkening
+	// is as large as the flash's edges but spread over more frames than a
+	// light's edge spans, so the flash is the one event.
+	const double rate = 25;
+	const Pulse flash { 0.4619, 0.06, 30 };
+	auto scene = [](double t) {
+		if (t < 0.16)
+			return 99 + 17.5 * t;
+		if (t < 0.40)
+			return 101.8 - 67.5 * (t - 0.16);
+		return 85.6 + 36 * (t - 0.40);
+	};
+	for (unsigned seed = 1; seed <= 5; ++seed) {
+		const auto s = series(rate, 1 / rate, 25, { flash }, scene, 0, 0.3, seed);
+		auto events = findBrightnessEvents(s);
+		ASSERT_TRUE(events) << events.error().message;
+		ASSERT_EQ(events->size(), 1u) << "seed " << seed;
+		EXPECT_GT(events->front().amplitude, 0) << "seed " << seed;
+		EXPECT_TRUE(std::isfinite(events->front().durationS)) << "seed " << seed;
+		EXPECT_LE(events->front().onsetMinS, flash.onset + 0.001) << "seed " << seed;
+		EXPECT_GE(events->front().onsetMaxS, flash.onset - 0.001) << "seed " << seed;
+	}
+}
+
 TEST(VisualSync, OffsetsFromSeveralEventsSomeMissing)
 {
 	// Four cameras at 30 frames/s whose clocks are their start times: the

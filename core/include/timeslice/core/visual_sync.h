@@ -198,8 +198,9 @@ struct VisualEventOptions {
 /// to a fraction of a frame interval.
 ///
 /// Edges are frame-to-frame level changes beyond both thresholds of \p
-/// options (consecutive changes of one sign, as when a frame straddles the
-/// edge, count as one edge). An edge followed by one of the opposite sign
+/// options, within at most two consecutive differences of one sign (a
+/// frame that straddles the edge splits it between two): a change spread
+/// over more frames is the scene moving, not a light. An edge followed by one of the opposite sign
 /// and a similar size (a third to three times) within maxDurationS is a
 /// pulse, else a step. Each event is then fitted over its frames and its
 /// context: level = b0 + b1 t + amplitude * overlap / e (see the file
