@@ -40,50 +40,20 @@ find_package(PkgConfig REQUIRED)
 # Content addresses of the field cache (XXH3-128 of both images' bytes).
 pkg_check_modules(TS_XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
-# Capture backends: AUTO builds each one whose library is found; ON requires it.
-set(TS_ENABLE_FFMPEG AUTO CACHE STRING "file capture backend through FFmpeg (AUTO, ON, OFF)")
-if(NOT TS_ENABLE_FFMPEG STREQUAL "OFF")
-  pkg_check_modules(TS_FFMPEG IMPORTED_TARGET libavformat libavcodec libavutil libswscale libswresample)
-endif()
-set(TS_HAVE_FFMPEG ${TS_FFMPEG_FOUND})
-if(TS_ENABLE_FFMPEG STREQUAL "ON" AND NOT TS_HAVE_FFMPEG)
-  message(FATAL_ERROR "TS_ENABLE_FFMPEG=ON but FFmpeg's libraries were not found")
-endif()
-message(STATUS "FFmpeg (file backend, FFV1 frame store): ${TS_HAVE_FFMPEG}")
+# Optional dependencies (the capture backends, the FFV1 frame store, the
+# minterpolate peer): TS_ENABLE_<NAME>=AUTO builds with each one that is
+# found, ON requires it, OFF leaves it out (cmake/TimesliceHelpers.cmake).
+timeslice_optional_dependency(FFMPEG "FFmpeg (file backend, FFV1 frame store)"
+  PKG_MODULES libavformat libavcodec libavutil libswscale libswresample)
 # The evaluation's minterpolate peer runs libavfilter in-process.
-set(TS_HAVE_AVFILTER FALSE)
-if(TS_HAVE_FFMPEG)
-  pkg_check_modules(TS_AVFILTER IMPORTED_TARGET libavfilter)
-  set(TS_HAVE_AVFILTER ${TS_AVFILTER_FOUND})
-endif()
-message(STATUS "FFmpeg libavfilter (eval peer minterpolate): ${TS_HAVE_AVFILTER}")
-set(TS_ENABLE_ARAVIS AUTO CACHE STRING "aravis capture backend, GigE/USB3 Vision (AUTO, ON, OFF)")
-if(NOT TS_ENABLE_ARAVIS STREQUAL "OFF")
-  pkg_check_modules(TS_ARAVIS IMPORTED_TARGET aravis-0.8)
-endif()
-set(TS_HAVE_ARAVIS ${TS_ARAVIS_FOUND})
-if(TS_ENABLE_ARAVIS STREQUAL "ON" AND NOT TS_HAVE_ARAVIS)
-  message(FATAL_ERROR "TS_ENABLE_ARAVIS=ON but aravis-0.8 was not found")
-endif()
-message(STATUS "Aravis (aravis backend): ${TS_HAVE_ARAVIS}")
-set(TS_ENABLE_V4L2 AUTO CACHE STRING "v4l2 capture backend, Linux kernel headers (AUTO, ON, OFF)")
-if(NOT TS_ENABLE_V4L2 STREQUAL "OFF")
-  include(CheckIncludeFileCXX)
-  check_include_file_cxx(linux/videodev2.h TS_HAVE_V4L2)
-endif()
-if(TS_ENABLE_V4L2 STREQUAL "ON" AND NOT TS_HAVE_V4L2)
-  message(FATAL_ERROR "TS_ENABLE_V4L2=ON but linux/videodev2.h was not found")
-endif()
-message(STATUS "V4L2 (v4l2 backend): ${TS_HAVE_V4L2}")
-set(TS_ENABLE_LIBCAMERA AUTO CACHE STRING "libcamera capture backend (AUTO, ON, OFF)")
-if(NOT TS_ENABLE_LIBCAMERA STREQUAL "OFF")
-  pkg_check_modules(TS_LIBCAMERA IMPORTED_TARGET libcamera)
-endif()
-set(TS_HAVE_LIBCAMERA ${TS_LIBCAMERA_FOUND})
-if(TS_ENABLE_LIBCAMERA STREQUAL "ON" AND NOT TS_HAVE_LIBCAMERA)
-  message(FATAL_ERROR "TS_ENABLE_LIBCAMERA=ON but libcamera was not found")
-endif()
-message(STATUS "libcamera (libcamera backend): ${TS_HAVE_LIBCAMERA}")
+timeslice_optional_dependency(AVFILTER "FFmpeg libavfilter (eval peer minterpolate)"
+  REQUIRES TS_HAVE_FFMPEG PKG_MODULES libavfilter)
+timeslice_optional_dependency(ARAVIS "Aravis (aravis backend, GigE/USB3 Vision)"
+  PKG_MODULES aravis-0.8)
+timeslice_optional_dependency(V4L2 "V4L2 (v4l2 backend, Linux kernel headers)"
+  HEADER linux/videodev2.h)
+timeslice_optional_dependency(LIBCAMERA "libcamera (libcamera backend)"
+  PKG_MODULES libcamera)
 
 # OpenCV 4.6's CMake config exports plain include directories; mark them as
 # system headers so their -Wdeprecated-enum-enum-conversion warnings under

@@ -11,7 +11,7 @@ timeslice_add_executable(timeslice
 target_include_directories(timeslice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # take export muxes FFV1 packets into Matroska through libavformat.
 if(TS_HAVE_FFMPEG)
-  target_link_libraries(timeslice PRIVATE PkgConfig::TS_FFMPEG)
+  target_link_libraries(timeslice PRIVATE PkgConfig::TS_FFMPEG timeslice_core_internal)
   target_compile_definitions(timeslice PRIVATE TS_HAVE_FFMPEG=1)
 endif()
 if(TS_HAVE_AVFILTER)

@@ -4,6 +4,50 @@
 # timeslice_add_library(NAME SRCS ... PUBLIC_LINK_LIBS ... PRIVATE_LINK_LIBS ...)
 # declares one static library with the project's warning and sanitizer flags,
 # its public headers under <folder>/include.
+#
+# timeslice_optional_dependency(NAME DOC [REQUIRES VAR] PKG_MODULES ... | HEADER H)
+# looks for one optional dependency, found through pkg-config (the imported
+# target PkgConfig::TS_<NAME>) or as a C++ header, and sets TS_HAVE_<NAME>.
+# The cache option TS_ENABLE_<NAME> is AUTO (use it where found), ON (stop
+# with an error where it is not) or OFF; REQUIRES names a TS_HAVE_ variable
+# without which it is not looked for.
+
+function(timeslice_optional_dependency name doc)
+  cmake_parse_arguments(ARG "" "HEADER;REQUIRES" "PKG_MODULES" ${ARGN})
+  set(TS_ENABLE_${name} AUTO CACHE STRING "${doc} (AUTO, ON, OFF)")
+  set_property(CACHE TS_ENABLE_${name} PROPERTY STRINGS AUTO ON OFF)
+  if(NOT TS_ENABLE_${name} MATCHES "^(AUTO|ON|OFF)$")
+    message(FATAL_ERROR "TS_ENABLE_${name}=${TS_ENABLE_${name}}: must be AUTO, ON or OFF")
+  endif()
+  set(found FALSE)
+  set(wanted TRUE)
+  if(TS_ENABLE_${name} STREQUAL "OFF" OR (ARG_REQUIRES AND NOT ${ARG_REQUIRES}))
+    set(wanted FALSE)
+  endif()
+  if(wanted)
+    if(ARG_PKG_MODULES)
+      pkg_check_modules(TS_${name} IMPORTED_TARGET GLOBAL ${ARG_PKG_MODULES})
+      set(found ${TS_${name}_FOUND})
+    else()
+      include(CheckIncludeFileCXX)
+      check_include_file_cxx(${ARG_HEADER} TS_${name}_HEADER)
+      set(found ${TS_${name}_HEADER})
+    endif()
+  endif()
+  if(TS_ENABLE_${name} STREQUAL "ON" AND NOT found)
+    if(ARG_REQUIRES AND NOT ${ARG_REQUIRES})
+      message(FATAL_ERROR "TS_ENABLE_${name}=ON needs ${ARG_REQUIRES}, which is false")
+    endif()
+    message(FATAL_ERROR "TS_ENABLE_${name}=ON but ${ARG_PKG_MODULES}${ARG_HEADER} was not found")
+  endif()
+  if(found)
+    set(found TRUE)
+  else()
+    set(found FALSE)
+  endif()
+  message(STATUS "${doc}: ${found}")
+  set(TS_HAVE_${name} ${found} PARENT_SCOPE)
+endfunction()
 
 function(timeslice_apply_flags target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow

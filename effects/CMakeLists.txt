@@ -27,7 +27,7 @@ add_custom_command(
 # through FFmpeg, refused with a clear error in a build without it.
 set(TS_EFFECTS_PRIVATE_LIBS OpenGL::OpenGL OpenGL::EGL OpenImageIO::OpenImageIO)
 if(TS_HAVE_FFMPEG)
-  list(APPEND TS_EFFECTS_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
+  list(APPEND TS_EFFECTS_PRIVATE_LIBS PkgConfig::TS_FFMPEG timeslice_core_internal)
 endif()
 timeslice_add_library(timeslice_effects
   SRCS ${TS_EFFECTS_SRCS} ${embedded}

@@ -63,6 +63,8 @@ extern "C" {
 #include <libavutil/avutil.h>
 #include <libavutil/mathematics.h>
 }
+
+#include "timeslice/core/internal/libav.h"
 #endif
 
 namespace timeslice::app {
@@ -714,12 +716,8 @@ int runStills(const ImportArgs &args)
 
 #ifdef TS_HAVE_FFMPEG
 
-std::string avText(int err)
-{
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(err, text, sizeof(text));
-	return text;
-}
+using core::internal::av::errorText;
+using core::internal::av::InputPtr;
 
 /// Writes \p track as a 32-bit float WAV file.
 /// \todo A copy of the recorder's writeWav (capture/src/recorder.cpp), kept
@@ -762,10 +760,6 @@ struct VideoProbe {
 	bool audio = false;
 };
 
-struct InputCloser {
-	void operator()(AVFormatContext *c) const { avformat_close_input(&c); }
-};
-
 Result<VideoProbe> probeVideo(const std::string &path)
 {
 	std::error_code ec;
@@ -780,11 +774,11 @@ Result<VideoProbe> probeVideo(const std::string &path)
 	AVFormatContext *raw = nullptr;
 	if (const int e = avformat_open_input(&raw, path.c_str(), nullptr, nullptr); e < 0)
 		return makeError(ErrorCode::InvalidData,
-		                 path + ": cannot be read as a video file (" + avText(e) + ")");
-	std::unique_ptr<AVFormatContext, InputCloser> format(raw);
+		                 path + ": cannot be read as a video file (" + errorText(e) + ")");
+	InputPtr format(raw);
 	if (const int e = avformat_find_stream_info(format.get(), nullptr); e < 0)
 		return makeError(ErrorCode::InvalidData,
-		                 path + ": cannot read its streams (" + avText(e) + ")");
+		                 path + ": cannot read its streams (" + errorText(e) + ")");
 	VideoProbe p;
 	for (unsigned i = 0; i < format->nb_streams; ++i)
 		p.audio = p.audio || format->streams[i]->codecpar->codec_type == AVMEDIA_TYPE_AUDIO;

@@ -22,9 +22,7 @@
 #include "timeslice/core/take.h"
 
 #ifdef TS_HAVE_FFMPEG
-extern "C" {
-#include <libavformat/avformat.h>
-}
+#include "timeslice/core/internal/libav.h"
 #endif
 
 namespace timeslice::app {
@@ -227,24 +225,9 @@ struct ExportArgs {
 
 #ifdef TS_HAVE_FFMPEG
 
-std::string avText(int err)
-{
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(err, text, sizeof(text));
-	return text;
-}
-
-struct OutputDeleter {
-	void operator()(AVFormatContext *c) const
-	{
-		if (c->pb)
-			avio_closep(&c->pb);
-		avformat_free_context(c);
-	}
-};
-struct PacketDeleter {
-	void operator()(AVPacket *p) const { av_packet_free(&p); }
-};
+using core::internal::av::errorText;
+using core::internal::av::OutputPtr;
+using core::internal::av::PacketPtr;
 
 /// Muxes one camera's FFV1 packets into Matroska, stream-copied: every
 /// packet a key frame, timestamps from the device clock (relative to the
@@ -269,10 +252,10 @@ int runExport(const ExportArgs &args)
 	if (const int e =
 	            avformat_alloc_output_context2(&raw, nullptr, "matroska", args.out.c_str());
 	    e < 0)
-		return fail(args.out + ": no Matroska muxer (" + avText(e) + ")");
-	std::unique_ptr<AVFormatContext, OutputDeleter> out(raw);
+		return fail(args.out + ": no Matroska muxer (" + errorText(e) + ")");
+	OutputPtr out(raw);
 	AVStream *stream = avformat_new_stream(out.get(), nullptr);
-	std::unique_ptr<AVPacket, PacketDeleter> packet(av_packet_alloc());
+	PacketPtr packet(av_packet_alloc());
 	if (!stream || !packet)
 		return fail("out of memory");
 	stream->codecpar->codec_type = AVMEDIA_TYPE_VIDEO;
@@ -283,9 +266,9 @@ int runExport(const ExportArgs &args)
 	        cam.format == core::PixelFormat::Bgr8 ? AV_PIX_FMT_0RGB32 : AV_PIX_FMT_GRAY8;
 	stream->time_base = AVRational { 1, 1000 };
 	if (const int e = avio_open(&out->pb, args.out.c_str(), AVIO_FLAG_WRITE); e < 0)
-		return fail(args.out + ": cannot create (" + avText(e) + ")");
+		return fail(args.out + ": cannot create (" + errorText(e) + ")");
 	if (const int e = avformat_write_header(out.get(), nullptr); e < 0)
-		return fail(args.out + ": cannot write the header (" + avText(e) + ")");
+		return fail(args.out + ": cannot write the header (" + errorText(e) + ")");
 	const auto frames = take->frames(*index);
 	const std::int64_t firstNs = frames.empty() ? 0 : frames.front().deviceNs;
 	std::int64_t lastPts = -1;
@@ -295,7 +278,7 @@ int runExport(const ExportArgs &args)
 		if (!stored)
 			return fail(stored.error());
 		if (const int e = av_new_packet(packet.get(), static_cast<int>(r.size)); e < 0)
-			return fail("out of memory (" + avText(e) + ")");
+			return fail("out of memory (" + errorText(e) + ")");
 		std::copy(stored->begin(), stored->end(), packet->data);
 		// Matroska keeps milliseconds: two frames in the same millisecond
 		// would share a timestamp, so a later one moves up by one.
@@ -308,10 +291,10 @@ int runExport(const ExportArgs &args)
 		packet->flags |= AV_PKT_FLAG_KEY;
 		if (const int e = av_interleaved_write_frame(out.get(), packet.get()); e < 0)
 			return fail(args.out + ": cannot write frame " +
-			            std::to_string(r.sequence) + " (" + avText(e) + ")");
+			            std::to_string(r.sequence) + " (" + errorText(e) + ")");
 	}
 	if (const int e = av_write_trailer(out.get()); e < 0)
-		return fail(args.out + ": cannot finish (" + avText(e) + ")");
+		return fail(args.out + ": cannot finish (" + errorText(e) + ")");
 	std::printf("exported %zu frames of camera %s to %s (FFV1 in Matroska, stream copy%s)\n",
 	            frames.size(), args.camera.c_str(), args.out.c_str(),
 	            cam.format == core::PixelFormat::BayerRggb8

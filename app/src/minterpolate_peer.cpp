@@ -23,27 +23,26 @@ extern "C" {
 #include <libavutil/opt.h>
 }
 
+#include "timeslice/core/internal/libav.h"
+
 namespace timeslice::app {
 
 namespace {
 
 std::unexpected<core::Error> avError(const std::string &what, int code)
 {
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(code, text, sizeof(text));
-	return core::makeError(core::ErrorCode::InvalidData, "minterpolate: " + what + ": " + text);
+	return core::makeError(core::ErrorCode::InvalidData,
+	                       "minterpolate: " + what + ": " +
+	                               core::internal::av::errorText(code));
 }
 
 struct GraphDeleter {
 	void operator()(AVFilterGraph *g) const { avfilter_graph_free(&g); }
 };
-struct FrameDeleter {
-	void operator()(AVFrame *f) const { av_frame_free(&f); }
-};
 struct InOutDeleter {
 	void operator()(AVFilterInOut *io) const { avfilter_inout_free(&io); }
 };
-using FramePtr = std::unique_ptr<AVFrame, FrameDeleter>;
+using core::internal::av::FramePtr;
 
 /// The positions minterpolate can make: t = i / n for n up to this.
 constexpr int kMaxDenominator = 12;

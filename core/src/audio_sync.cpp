@@ -21,6 +21,8 @@ extern "C" {
 #include <libavutil/error.h>
 #include <libswresample/swresample.h>
 }
+
+#include "timeslice/core/internal/libav.h"
 #endif
 
 namespace timeslice::core {
@@ -51,33 +53,12 @@ std::string formatDecibels(double rms)
 	return text;
 }
 
-struct FormatCloser {
-	void operator()(AVFormatContext *c) const { avformat_close_input(&c); }
-};
-struct CodecFreer {
-	void operator()(AVCodecContext *c) const { avcodec_free_context(&c); }
-};
-struct FrameFreer {
-	void operator()(AVFrame *f) const { av_frame_free(&f); }
-};
-struct PacketFreer {
-	void operator()(AVPacket *p) const { av_packet_free(&p); }
-};
-struct SwrFreer {
-	void operator()(SwrContext *c) const { swr_free(&c); }
-};
-using FormatPtr = std::unique_ptr<AVFormatContext, FormatCloser>;
-using CodecPtr = std::unique_ptr<AVCodecContext, CodecFreer>;
-using FramePtr = std::unique_ptr<AVFrame, FrameFreer>;
-using PacketPtr = std::unique_ptr<AVPacket, PacketFreer>;
-using SwrPtr = std::unique_ptr<SwrContext, SwrFreer>;
-
-std::string avText(int err)
-{
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(err, text, sizeof(text));
-	return text;
-}
+using internal::av::CodecPtr;
+using internal::av::errorText;
+using internal::av::FramePtr;
+using internal::av::InputPtr;
+using internal::av::PacketPtr;
+using internal::av::SwrPtr;
 
 /// The decoder's state while one file's sound is read: the open file and
 /// codec, the resampler to mono float, and what has come out so far.
@@ -121,12 +102,12 @@ private:
 		if (const int e = avformat_open_input(&raw, file_.c_str(), nullptr, nullptr); e < 0)
 			return makeError(ErrorCode::InvalidData,
 			                 file_.string() + ": not a media file FFmpeg reads (" +
-			                         avText(e) + ")");
+			                         errorText(e) + ")");
 		format_.reset(raw);
 		if (const int e = avformat_find_stream_info(format_.get(), nullptr); e < 0)
 			return makeError(ErrorCode::InvalidData,
 			                 file_.string() + ": cannot read its streams (" +
-			                         avText(e) + ")");
+			                         errorText(e) + ")");
 		const AVCodec *codec = nullptr;
 		stream_ = av_find_best_stream(format_.get(), AVMEDIA_TYPE_AUDIO, -1, -1, &codec, 0);
 		if (stream_ == AVERROR_STREAM_NOT_FOUND)
@@ -135,7 +116,7 @@ private:
 		if (stream_ < 0 || !codec)
 			return makeError(ErrorCode::InvalidData,
 			                 noUsableAudio(file_, "no decoder for its audio stream (" +
-			                                              avText(stream_) + ")"));
+			                                              errorText(stream_) + ")"));
 		const AVStream *st = format_->streams[stream_];
 		timeBase_ = st->time_base;
 		zeroS_ = clockZeroS(*st);
@@ -158,7 +139,7 @@ private:
 		if (const int e = avcodec_open2(codec_.get(), codec, nullptr); e < 0)
 			return makeError(ErrorCode::InvalidData,
 			                 file_.string() + ": cannot open the " + codec->name +
-			                         " decoder (" + avText(e) + ")");
+			                         " decoder (" + errorText(e) + ")");
 		return {};
 	}
 
@@ -199,11 +180,11 @@ private:
 		if (e < 0 || !swr_)
 			return makeError(ErrorCode::InvalidData,
 			                 file_.string() + ": cannot convert its sound (" +
-			                         avText(e) + ")");
+			                         errorText(e) + ")");
 		if (const int e2 = swr_init(swr_.get()); e2 < 0)
 			return makeError(ErrorCode::InvalidData,
 			                 file_.string() + ": cannot convert its sound (" +
-			                         avText(e2) + ")");
+			                         errorText(e2) + ")");
 		inRate_ = frame.sample_rate;
 		inFormat_ = frame.format;
 		inChannels_ = frame.ch_layout.nb_channels;
@@ -234,7 +215,7 @@ private:
 		// earlier by its length and the offset found would be wrong.
 		return makeError(ErrorCode::InvalidData, file_.string() +
 		                                                 ": its sound does not decode (" +
-		                                                 avText(e) + ")");
+		                                                 errorText(e) + ")");
 	}
 
 	Result<void> convert(const AVFrame &frame)
@@ -274,7 +255,7 @@ private:
 		if (n < 0)
 			return makeError(ErrorCode::InvalidData,
 			                 file_.string() + ": cannot convert its sound (" +
-			                         avText(n) + ")");
+			                         errorText(n) + ")");
 		samples_.resize(at + static_cast<std::size_t>(n));
 		return {};
 	}
@@ -324,7 +305,7 @@ private:
 
 	fs::path file_;
 	int rate_;
-	FormatPtr format_;
+	InputPtr format_;
 	CodecPtr codec_;
 	SwrPtr swr_;
 	FramePtr frame_;

@@ -13,6 +13,8 @@ extern "C" {
 #include <libavutil/opt.h>
 #include <libavutil/pixdesc.h>
 }
+
+#include "timeslice/core/internal/libav.h"
 #endif
 
 namespace timeslice::core::internal {
@@ -21,25 +23,10 @@ namespace timeslice::core::internal {
 
 namespace {
 
-struct CodecContextDeleter {
-	void operator()(AVCodecContext *c) const { avcodec_free_context(&c); }
-};
-struct FrameDeleter {
-	void operator()(AVFrame *f) const { av_frame_free(&f); }
-};
-struct PacketDeleter {
-	void operator()(AVPacket *p) const { av_packet_free(&p); }
-};
-using CodecContextPtr = std::unique_ptr<AVCodecContext, CodecContextDeleter>;
-using FramePtr = std::unique_ptr<AVFrame, FrameDeleter>;
-using PacketPtr = std::unique_ptr<AVPacket, PacketDeleter>;
-
-std::string avText(int err)
-{
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(err, text, sizeof(text));
-	return text;
-}
+using av::CodecPtr;
+using av::errorText;
+using av::FramePtr;
+using av::PacketPtr;
 
 /// Bayer is stored as its mosaic in grey (rearranged into colour planes,
 /// see planeRow()): lossless, bit-exact, and the demosaicing stays a
@@ -144,7 +131,7 @@ struct Ffv1Encoder::Impl {
 	PixelFormat format = PixelFormat::Mono8;
 	int width = 0;
 	int height = 0;
-	CodecContextPtr context;
+	CodecPtr context;
 	FramePtr frame;
 	PacketPtr packet;
 };
@@ -207,13 +194,13 @@ Result<std::unique_ptr<Ffv1Encoder>> Ffv1Encoder::create(PixelFormat format, int
 		return makeError(ErrorCode::InvalidArgument,
 		                 "FFV1 encoder for " + std::string(pixelFormatName(format)) + " " +
 		                         std::to_string(width) + "x" + std::to_string(height) +
-		                         " did not open (" + avText(err) + ")");
+		                         " did not open (" + errorText(err) + ")");
 	AVFrame &f = *impl->frame;
 	f.format = c.pix_fmt;
 	f.width = width;
 	f.height = height;
 	if (const int err = av_frame_get_buffer(&f, 0); err < 0)
-		return makeError(ErrorCode::IoError, "FFV1: frame buffer (" + avText(err) + ")");
+		return makeError(ErrorCode::IoError, "FFV1: frame buffer (" + errorText(err) + ")");
 	return std::unique_ptr<Ffv1Encoder>(new Ffv1Encoder(std::move(impl)));
 }
 
@@ -221,14 +208,15 @@ Result<void> Ffv1Encoder::encode(const std::uint8_t *data, std::vector<std::uint
 {
 	Impl &s = *impl_;
 	if (const int err = av_frame_make_writable(s.frame.get()); err < 0)
-		return makeError(ErrorCode::IoError, "FFV1: frame buffer (" + avText(err) + ")");
+		return makeError(ErrorCode::IoError, "FFV1: frame buffer (" + errorText(err) + ")");
 	toFrame(s.format, s.width, s.height, data, *s.frame);
 	if (const int err = avcodec_send_frame(s.context.get(), s.frame.get()); err < 0)
 		return makeError(ErrorCode::InvalidData,
-		                 "FFV1 encoder refused a frame (" + avText(err) + ")");
+		                 "FFV1 encoder refused a frame (" + errorText(err) + ")");
 	if (const int err = avcodec_receive_packet(s.context.get(), s.packet.get()); err < 0)
 		return makeError(ErrorCode::InvalidData,
-		                 "FFV1 encoder gave no packet for a frame (" + avText(err) + ")");
+		                 "FFV1 encoder gave no packet for a frame (" + errorText(err) +
+		                         ")");
 	packet.assign(s.packet->data, s.packet->data + s.packet->size);
 	av_packet_unref(s.packet.get());
 	return {};
@@ -240,7 +228,7 @@ Result<void> ffv1Decode(PixelFormat format, int width, int height, const std::ui
 	const AVCodec *codec = avcodec_find_decoder(AV_CODEC_ID_FFV1);
 	if (!codec)
 		return makeError(ErrorCode::Unsupported, "libavcodec was built without FFV1");
-	CodecContextPtr context(avcodec_alloc_context3(codec));
+	CodecPtr context(avcodec_alloc_context3(codec));
 	FramePtr frame(av_frame_alloc());
 	PacketPtr packet(av_packet_alloc());
 	if (!context || !frame || !packet)
@@ -251,17 +239,18 @@ Result<void> ffv1Decode(PixelFormat format, int width, int height, const std::ui
 	context->thread_count = 1;
 	if (const int err = avcodec_open2(context.get(), codec, nullptr); err < 0)
 		return makeError(ErrorCode::IoError,
-		                 "FFV1 decoder did not open (" + avText(err) + ")");
+		                 "FFV1 decoder did not open (" + errorText(err) + ")");
 	if (const int err = av_new_packet(packet.get(), static_cast<int>(size)); err < 0)
-		return makeError(ErrorCode::IoError, "FFV1: out of memory (" + avText(err) + ")");
+		return makeError(ErrorCode::IoError,
+		                 "FFV1: out of memory (" + errorText(err) + ")");
 	std::memcpy(packet->data, data, size);
 	packet->flags |= AV_PKT_FLAG_KEY;
 	if (const int err = avcodec_send_packet(context.get(), packet.get()); err < 0)
 		return makeError(ErrorCode::InvalidData,
-		                 "FFV1 packet does not decode (" + avText(err) + ")");
+		                 "FFV1 packet does not decode (" + errorText(err) + ")");
 	if (const int err = avcodec_receive_frame(context.get(), frame.get()); err < 0)
 		return makeError(ErrorCode::InvalidData,
-		                 "FFV1 packet gave no frame (" + avText(err) + ")");
+		                 "FFV1 packet gave no frame (" + errorText(err) + ")");
 	const AVPixelFormat expected =
 	        format == PixelFormat::Bgr8 ? AV_PIX_FMT_0RGB32 : AV_PIX_FMT_GRAY8;
 	if (frame->format != expected || frame->width != width || frame->height != height) {

@@ -22,6 +22,8 @@ extern "C" {
 #include <libavutil/frame.h>
 #include <libavutil/opt.h>
 }
+
+#include "timeslice/core/internal/libav.h"
 #endif
 
 namespace timeslice::effects::internal {
@@ -34,34 +36,11 @@ using core::makeError;
 
 namespace {
 
-struct CodecContextDeleter {
-	void operator()(AVCodecContext *c) const { avcodec_free_context(&c); }
-};
-struct FrameDeleter {
-	void operator()(AVFrame *f) const { av_frame_free(&f); }
-};
-struct PacketDeleter {
-	void operator()(AVPacket *p) const { av_packet_free(&p); }
-};
-struct OutputDeleter {
-	void operator()(AVFormatContext *c) const
-	{
-		if (c->pb)
-			avio_closep(&c->pb);
-		avformat_free_context(c);
-	}
-};
-using CodecContextPtr = std::unique_ptr<AVCodecContext, CodecContextDeleter>;
-using FramePtr = std::unique_ptr<AVFrame, FrameDeleter>;
-using PacketPtr = std::unique_ptr<AVPacket, PacketDeleter>;
-using OutputPtr = std::unique_ptr<AVFormatContext, OutputDeleter>;
-
-std::string avText(int err)
-{
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(err, text, sizeof(text));
-	return text;
-}
+using core::internal::av::CodecPtr;
+using core::internal::av::errorText;
+using core::internal::av::FramePtr;
+using core::internal::av::OutputPtr;
+using core::internal::av::PacketPtr;
 
 /// The encoders and muxer of one container format.
 struct Codecs {
@@ -215,8 +194,8 @@ private:
 	bool hasAudio_ = false;
 
 	OutputPtr mux_;
-	CodecContextPtr video_;
-	CodecContextPtr sound_;
+	CodecPtr video_;
+	CodecPtr sound_;
 	AVStream *videoStream_ = nullptr;
 	AVStream *soundStream_ = nullptr;
 	FramePtr picture_;
@@ -294,8 +273,8 @@ core::Result<std::unique_ptr<ClipWriter>> VideoWriter::open(const fs::path &outp
 	if (const int e = avformat_alloc_output_context2(&raw, nullptr, w->codecs_.muxer,
 	                                                 w->temporary_.c_str());
 	    e < 0 || !raw)
-		return makeError(ErrorCode::Unsupported,
-		                 name + ": no " + w->codecs_.muxer + " muxer (" + avText(e) + ")");
+		return makeError(ErrorCode::Unsupported, name + ": no " + w->codecs_.muxer +
+		                                                 " muxer (" + errorText(e) + ")");
 	w->mux_.reset(raw);
 	// No random Matroska segment UID, no library version strings: the
 	// same frames give the same bytes.
@@ -306,7 +285,7 @@ core::Result<std::unique_ptr<ClipWriter>> VideoWriter::open(const fs::path &outp
 		                         (output.parent_path().empty()
 		                                  ? std::string(".")
 		                                  : output.parent_path().string()) +
-		                         " (" + avText(e) + ")");
+		                         " (" + errorText(e) + ")");
 	// From here on the temporary exists; any failure removes it (~VideoWriter).
 	w->packet_.reset(av_packet_alloc());
 	if (!w->packet_)
@@ -372,17 +351,19 @@ core::Result<void> VideoWriter::openAudioEncoder(const AVCodec &codec)
 		return makeError(ErrorCode::InvalidArgument,
 		                 name + ": the " + codec.name + " encoder does not take " +
 		                         std::to_string(audio_.channels) + " channels at " +
-		                         std::to_string(audio_.sampleRate) + " Hz (" + avText(e) +
-		                         ")");
+		                         std::to_string(audio_.sampleRate) + " Hz (" +
+		                         errorText(e) + ")");
 	soundChunk_ = c.frame_size > 0 ? c.frame_size : kPcmChunk;
 	AVFrame &f = *samples_;
 	f.format = c.sample_fmt;
 	f.sample_rate = c.sample_rate;
 	f.nb_samples = soundChunk_;
 	if (const int e = av_channel_layout_copy(&f.ch_layout, &c.ch_layout); e < 0)
-		return makeError(ErrorCode::IoError, name + ": out of memory (" + avText(e) + ")");
+		return makeError(ErrorCode::IoError,
+		                 name + ": out of memory (" + errorText(e) + ")");
 	if (const int e = av_frame_get_buffer(&f, 0); e < 0)
-		return makeError(ErrorCode::IoError, name + ": out of memory (" + avText(e) + ")");
+		return makeError(ErrorCode::IoError,
+		                 name + ": out of memory (" + errorText(e) + ")");
 	return {};
 }
 
@@ -413,7 +394,7 @@ core::Result<void> VideoWriter::start(int type)
 		if (const int e = av_opt_set(c.priv_data, key, value.c_str(), 0); e < 0)
 			return fail(ErrorCode::InvalidArgument,
 			            std::string(codecs_.video) + " option " + key + "=" + value +
-			                    " refused (" + avText(e) + ")");
+			                    " refused (" + errorText(e) + ")");
 		return {};
 	};
 	core::Result<void> ok;
@@ -448,13 +429,13 @@ core::Result<void> VideoWriter::start(int type)
 		            std::string("the ") + codecs_.video + " encoder does not open for " +
 		                    std::to_string(c.width) + "x" + std::to_string(c.height) +
 		                    " at " + std::to_string(spec_.fps.num) + "/" +
-		                    std::to_string(spec_.fps.den) + " fps (" + avText(e) + ")");
+		                    std::to_string(spec_.fps.den) + " fps (" + errorText(e) + ")");
 
 	videoStream_ = avformat_new_stream(mux_.get(), nullptr);
 	if (!videoStream_)
 		return fail(ErrorCode::IoError, "out of memory");
 	if (const int e = avcodec_parameters_from_context(videoStream_->codecpar, &c); e < 0)
-		return fail(ErrorCode::IoError, "stream parameters (" + avText(e) + ")");
+		return fail(ErrorCode::IoError, "stream parameters (" + errorText(e) + ")");
 	videoStream_->time_base = c.time_base;
 	videoStream_->avg_frame_rate = c.framerate;
 	videoStream_->r_frame_rate = c.framerate;
@@ -465,13 +446,13 @@ core::Result<void> VideoWriter::start(int type)
 		if (const int e =
 		            avcodec_parameters_from_context(soundStream_->codecpar, sound_.get());
 		    e < 0)
-			return fail(ErrorCode::IoError, "stream parameters (" + avText(e) + ")");
+			return fail(ErrorCode::IoError, "stream parameters (" + errorText(e) + ")");
 		soundStream_->time_base = sound_->time_base;
 	}
 	for (const auto &[key, value] : spec_.metadata)
 		if (const int e = av_dict_set(&mux_->metadata, key.c_str(), value.c_str(), 0);
 		    e < 0)
-			return fail(ErrorCode::IoError, "metadata (" + avText(e) + ")");
+			return fail(ErrorCode::IoError, "metadata (" + errorText(e) + ")");
 	// MP4 and MOV keep arbitrary keys only as `mdta` metadata; MP4 puts its
 	// index first for streaming.
 	const char *movflags = format_ == ClipFormat::Mp4H264     ? "+faststart+use_metadata_tags"
@@ -480,13 +461,13 @@ core::Result<void> VideoWriter::start(int type)
 	AVDictionary *options = nullptr;
 	if (movflags)
 		if (const int e = av_dict_set(&options, "movflags", movflags, 0); e < 0)
-			return fail(ErrorCode::IoError, "muxer options (" + avText(e) + ")");
+			return fail(ErrorCode::IoError, "muxer options (" + errorText(e) + ")");
 	const int e = avformat_write_header(mux_.get(), &options);
 	const AVDictionaryEntry *ignored = av_dict_get(options, "", nullptr, AV_DICT_IGNORE_SUFFIX);
 	const std::string ignoredKey = ignored ? ignored->key : "";
 	av_dict_free(&options);
 	if (e < 0)
-		return fail(ErrorCode::IoError, "cannot write the header (" + avText(e) + ")");
+		return fail(ErrorCode::IoError, "cannot write the header (" + errorText(e) + ")");
 	if (!ignoredKey.empty())
 		return fail(ErrorCode::Unsupported, std::string("the ") + codecs_.muxer +
 		                                            " muxer ignored option " + ignoredKey);
@@ -504,7 +485,7 @@ core::Result<void> VideoWriter::start(int type)
 	f.chroma_location = c.chroma_sample_location;
 	f.sample_aspect_ratio = c.sample_aspect_ratio;
 	if (const int err = av_frame_get_buffer(&f, 0); err < 0)
-		return fail(ErrorCode::IoError, "out of memory (" + avText(err) + ")");
+		return fail(ErrorCode::IoError, "out of memory (" + errorText(err) + ")");
 	type_ = type;
 	started_ = true;
 	return {};
@@ -566,14 +547,14 @@ core::Result<void> VideoWriter::encode(AVCodecContext &encoder, AVStream &stream
 	if (const int e = avcodec_send_frame(&encoder, frame); e < 0)
 		return fail(ErrorCode::IoError, std::string("the ") + encoder.codec->name +
 		                                        " encoder refused " + what + " (" +
-		                                        avText(e) + ")");
+		                                        errorText(e) + ")");
 	for (;;) {
 		const int e = avcodec_receive_packet(&encoder, packet_.get());
 		if (e == AVERROR(EAGAIN) || e == AVERROR_EOF)
 			return {};
 		if (e < 0)
 			return fail(ErrorCode::IoError, std::string("the ") + encoder.codec->name +
-			                                        " encoder failed (" + avText(e) +
+			                                        " encoder failed (" + errorText(e) +
 			                                        ")");
 		// Constant frame rate: each video packet lasts one frame.
 		if (&encoder == video_.get() && packet_->duration == 0)
@@ -581,7 +562,7 @@ core::Result<void> VideoWriter::encode(AVCodecContext &encoder, AVStream &stream
 		av_packet_rescale_ts(packet_.get(), encoder.time_base, stream.time_base);
 		packet_->stream_index = stream.index;
 		if (const int w = av_interleaved_write_frame(mux_.get(), packet_.get()); w < 0)
-			return fail(ErrorCode::IoError, "cannot write (" + avText(w) + ")");
+			return fail(ErrorCode::IoError, "cannot write (" + errorText(w) + ")");
 	}
 }
 
@@ -596,7 +577,7 @@ core::Result<void> VideoWriter::encodeAudio(std::int64_t until)
 		        static_cast<int>(std::min<std::int64_t>(soundChunk_, total - soundNext_));
 		AVFrame &f = *samples_;
 		if (const int e = av_frame_make_writable(&f); e < 0)
-			return fail(ErrorCode::IoError, "out of memory (" + avText(e) + ")");
+			return fail(ErrorCode::IoError, "out of memory (" + errorText(e) + ")");
 		f.nb_samples = n;
 		const float *src = audio_.samples.data() + soundNext_ * channels;
 		if (f.format == AV_SAMPLE_FMT_FLTP) {
@@ -637,7 +618,7 @@ core::Result<void> VideoWriter::write(const cv::Mat &frame)
 		if (auto ok = start(frame.type()); !ok)
 			return ok;
 	if (const int e = av_frame_make_writable(picture_.get()); e < 0)
-		return fail(ErrorCode::IoError, "out of memory (" + avText(e) + ")");
+		return fail(ErrorCode::IoError, "out of memory (" + errorText(e) + ")");
 	fillPicture(frame);
 	picture_->pts = frames_;
 	if (auto ok = encode(*video_, *videoStream_, picture_.get(), "a frame"); !ok)
@@ -679,9 +660,9 @@ core::Result<void> VideoWriter::finish()
 			return ok;
 	}
 	if (const int e = av_write_trailer(mux_.get()); e < 0)
-		return fail(ErrorCode::IoError, "cannot finish the file (" + avText(e) + ")");
+		return fail(ErrorCode::IoError, "cannot finish the file (" + errorText(e) + ")");
 	if (const int e = avio_closep(&mux_->pb); e < 0)
-		return fail(ErrorCode::IoError, "cannot close the file (" + avText(e) + ")");
+		return fail(ErrorCode::IoError, "cannot close the file (" + errorText(e) + ")");
 	if (auto ok = syncFile(temporary_, output_); !ok)
 		return abandon(ok.error());
 	if (auto ok = placeWithSidecar(

@@ -29,6 +29,7 @@ extern "C" {
 #include "frame_pool.h"
 #include "timeslice/capture/source.h"
 #include "timeslice/core/image_io.h"
+#include "timeslice/core/internal/libav.h"
 
 namespace timeslice::capture {
 
@@ -36,37 +37,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string avError(int code)
-{
-	char text[AV_ERROR_MAX_STRING_SIZE] = {};
-	av_strerror(code, text, sizeof(text));
-	return text;
-}
-
-struct FormatCloser {
-	void operator()(AVFormatContext *c) const { avformat_close_input(&c); }
-};
-struct CodecFreer {
-	void operator()(AVCodecContext *c) const { avcodec_free_context(&c); }
-};
-struct FrameFreer {
-	void operator()(AVFrame *f) const { av_frame_free(&f); }
-};
-struct PacketFreer {
-	void operator()(AVPacket *p) const { av_packet_free(&p); }
-};
-struct SwsFreer {
-	void operator()(SwsContext *c) const { sws_freeContext(c); }
-};
-struct SwrFreer {
-	void operator()(SwrContext *c) const { swr_free(&c); }
-};
-using FormatPtr = std::unique_ptr<AVFormatContext, FormatCloser>;
-using CodecPtr = std::unique_ptr<AVCodecContext, CodecFreer>;
-using AvFramePtr = std::unique_ptr<AVFrame, FrameFreer>;
-using PacketPtr = std::unique_ptr<AVPacket, PacketFreer>;
-using SwsPtr = std::unique_ptr<SwsContext, SwsFreer>;
-using SwrPtr = std::unique_ptr<SwrContext, SwrFreer>;
+using core::internal::av::CodecPtr;
+using core::internal::av::errorText;
+using core::internal::av::InputPtr;
+using core::internal::av::PacketPtr;
+using core::internal::av::SwrPtr;
+using core::internal::av::SwsPtr;
+/// FFmpeg's frame (FramePtr is the capture pool's).
+using AvFramePtr = core::internal::av::FramePtr;
 
 Capabilities fileCapabilities(bool audio, bool paced)
 {
@@ -82,7 +60,7 @@ Capabilities fileCapabilities(bool audio, bool paced)
 
 /// An opened stream of one type (video or audio) of a media file.
 struct Decoder {
-	FormatPtr format;
+	InputPtr format;
 	CodecPtr codec;
 	int stream = -1;
 	AVRational timeBase { 1, 1 };
@@ -95,11 +73,11 @@ Result<Decoder> openDecoder(const std::string &path, AVMediaType type, const std
 	AVFormatContext *raw = nullptr;
 	if (const int e = avformat_open_input(&raw, path.c_str(), nullptr, nullptr); e < 0)
 		return core::makeError(ErrorCode::NotFound,
-		                       who + path + ": cannot open (" + avError(e) + ")");
+		                       who + path + ": cannot open (" + errorText(e) + ")");
 	d.format.reset(raw);
 	if (const int e = avformat_find_stream_info(d.format.get(), nullptr); e < 0)
 		return core::makeError(ErrorCode::InvalidArgument,
-		                       who + path + ": cannot read stream info (" + avError(e) +
+		                       who + path + ": cannot read stream info (" + errorText(e) +
 		                               ")");
 	const AVCodec *codec = nullptr;
 	d.stream = av_find_best_stream(d.format.get(), type, -1, -1, &codec, 0);
@@ -107,7 +85,7 @@ Result<Decoder> openDecoder(const std::string &path, AVMediaType type, const std
 		return core::makeError(ErrorCode::InvalidArgument,
 		                       who + path + ": no " +
 		                               (type == AVMEDIA_TYPE_VIDEO ? "video" : "audio") +
-		                               " stream (" + avError(d.stream) + ")");
+		                               " stream (" + errorText(d.stream) + ")");
 	AVStream *st = d.format->streams[d.stream];
 	d.codec.reset(avcodec_alloc_context3(codec));
 	if (!d.codec || avcodec_parameters_to_context(d.codec.get(), st->codecpar) < 0)
@@ -117,7 +95,7 @@ Result<Decoder> openDecoder(const std::string &path, AVMediaType type, const std
 	if (const int e = avcodec_open2(d.codec.get(), codec, nullptr); e < 0)
 		return core::makeError(ErrorCode::InvalidArgument,
 		                       who + path + ": cannot open the " + codec->name +
-		                               " decoder (" + avError(e) + ")");
+		                               " decoder (" + errorText(e) + ")");
 	d.timeBase = st->time_base;
 	d.startPts = st->start_time == AV_NOPTS_VALUE ? 0 : st->start_time;
 	return d;
@@ -199,8 +177,8 @@ public:
 				return FramePtr {}; // end of the file
 			if (got != AVERROR(EAGAIN))
 				return core::makeError(ErrorCode::IoError,
-				                       who() + "decoding failed (" + avError(got) +
-				                               ")");
+				                       who() + "decoding failed (" +
+				                               errorText(got) + ")");
 			if (flushed_) // drained, no more frames
 				return FramePtr {};
 			const int r = av_read_frame(decoder_.format.get(), packet_.get());
@@ -211,7 +189,7 @@ public:
 			}
 			if (r < 0)
 				return core::makeError(ErrorCode::IoError,
-				                       who() + "reading failed (" + avError(r) +
+				                       who() + "reading failed (" + errorText(r) +
 				                               ")");
 			if (packet_->stream_index == decoder_.stream) {
 				const int s =
@@ -220,7 +198,7 @@ public:
 					av_packet_unref(packet_.get());
 					return core::makeError(ErrorCode::IoError,
 					                       who() + "decoding failed (" +
-					                               avError(s) + ")");
+					                               errorText(s) + ")");
 				}
 			}
 			av_packet_unref(packet_.get());
@@ -259,7 +237,7 @@ public:
 				if (got < 0)
 					return core::makeError(ErrorCode::IoError,
 					                       who() + "audio decoding failed (" +
-					                               avError(got) + ")");
+					                               errorText(got) + ")");
 				const std::size_t at = track.samples.size();
 				track.samples.resize(
 				        at + static_cast<std::size_t>(frame->nb_samples) *
