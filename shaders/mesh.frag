@@ -3,8 +3,9 @@
 //
 // Colour of one warped fragment: the bilinear sample of the layer's image at
 // the interpolated source point, filtered by hand on the texels' integer
-// values so it matches sampleBilinear() in cpu_renderer.cpp (hardware
-// filtering quantises its weights, and Mesa's llvmpipe its result too).
+// values so it matches core::sampleBilinear() (core/bilinear.h), which the
+// CPU renderer reads its images with (hardware filtering quantises its
+// weights, and Mesa's llvmpipe its result too).
 #version 330 core
 
 uniform sampler2D image; // GL_RGBA8

@@ -34,7 +34,7 @@ namespace {
 
 /// One pyramid level of the 2-channel field, split into planes so the inner
 /// loops run over contiguous floats.
-struct Level {
+struct PyramidLevel {
 	cv::Mat u, v; ///< CV_32F field components.
 	cv::Mat grey; ///< CV_32F guide image.
 	cv::Mat known; ///< CV_8U, 1 where the value is defined.
@@ -213,7 +213,7 @@ void diffuse(cv::Mat &u, cv::Mat &v, const cv::Mat &grey, const cv::Mat &held, i
 /// Fills the unknown pixels of the coarsest level by growing the known region
 /// one 4-neighbour ring at a time, each new pixel taking the mean of its
 /// known neighbours. Returns false when nothing is known.
-bool growFill(Level &level)
+bool growFill(PyramidLevel &level)
 {
 	const int rows = level.u.rows, cols = level.u.cols;
 	if (cv::countNonZero(level.known) == 0)
@@ -258,10 +258,10 @@ bool growFill(Level &level)
 /// The next coarser level: each pixel averages the 2x2 block it covers
 /// (clipped at odd borders); the field only over the block's known pixels,
 /// unknown if there are none.
-Level downsample(const Level &fine)
+PyramidLevel downsample(const PyramidLevel &fine)
 {
 	const cv::Size size((fine.u.cols + 1) / 2, (fine.u.rows + 1) / 2);
-	Level coarse;
+	PyramidLevel coarse;
 	coarse.u.create(size, CV_32F);
 	coarse.v.create(size, CV_32F);
 	coarse.grey.create(size, CV_32F);
@@ -303,7 +303,7 @@ Level downsample(const Level &fine)
 
 /// Gives the unknown pixels of \p fine the bilinear interpolation of the
 /// (filled) coarser level, pixel centres aligned as in cv::resize.
-void fillFromCoarser(Level &fine, const Level &coarse)
+void fillFromCoarser(PyramidLevel &fine, const PyramidLevel &coarse)
 {
 	const int cw = coarse.u.cols, ch = coarse.u.rows;
 	const float sx = float(cw) / float(fine.u.cols), sy = float(ch) / float(fine.u.rows);
@@ -373,7 +373,7 @@ Result<cv::Mat> diffuseField(const cv::Mat &flow, const cv::Mat &image, const cv
 		// ones (fixed and defined), zero the undefined values, and make the
 		// guide's grey (BT.601 weights, kept in float).
 		const cv::Size size = flow.size();
-		Level full;
+		PyramidLevel full;
 		full.u.create(size, CV_32F);
 		full.v.create(size, CV_32F);
 		full.grey.create(size, CV_32F);
@@ -418,7 +418,7 @@ Result<cv::Mat> diffuseField(const cv::Mat &flow, const cv::Mat &image, const cv
 			return cv::Mat(cv::Mat::zeros(size, CV_32FC2));
 
 		if (definedCount < full.known.total()) {
-			std::vector<Level> pyramid;
+			std::vector<PyramidLevel> pyramid;
 			pyramid.push_back(full);
 			for (int l = 1; l < opts.levels; ++l) {
 				if (pyramid.back().u.rows < 2 && pyramid.back().u.cols < 2)

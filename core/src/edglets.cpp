@@ -246,10 +246,10 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 	// where the upper bound still reaches the best value known, or for the
 	// best orientation's neighbours (the angle refinement needs them). The
 	// result equals solving every orientation exactly.
-	enum class Level { Cheap, Greedy, Exact };
+	enum class Known { Cheap, Greedy, Exact }; // how an orientation's EMD is known
 	double strengths[kMaxWedges / 2] = {}; // exact value, or a lower bound
 	double upper[kMaxWedges / 2] = {};
-	Level level[kMaxWedges / 2] = {};
+	Known known[kMaxWedges / 2] = {};
 	double floorMax = 0.0;
 	int splitOf = -1; // orientation whose residual the solver holds
 	const int *bins = scratch.present;
@@ -263,39 +263,39 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 		if (count == 2) {
 			strengths[k] = std::abs(scratch.residual[k][0]) *
 			               dist[scratch.present[0] * paletteSize + scratch.present[1]];
-			level[k] = Level::Exact;
+			known[k] = Known::Exact;
 		} else {
 			const bool closed =
 			        emd.split(scratch.residual[k], bins, count, dist, paletteSize);
 			splitOf = k;
 			if (closed) {
 				strengths[k] = emd.exact();
-				level[k] = Level::Exact;
+				known[k] = Known::Exact;
 			} else {
 				std::tie(strengths[k], upper[k]) = emd.cheapBounds();
-				level[k] = Level::Cheap;
+				known[k] = Known::Cheap;
 			}
 		}
-		if (level[k] == Level::Exact)
+		if (known[k] == Known::Exact)
 			upper[k] = strengths[k];
 		floorMax = std::max(floorMax, strengths[k]);
 	}
 	auto refine = [&](int k) {
 		load(k);
-		if (level[k] == Level::Cheap) {
+		if (known[k] == Known::Cheap) {
 			upper[k] = std::min(upper[k], emd.greedyUpper());
-			level[k] = Level::Greedy;
+			known[k] = Known::Greedy;
 		} else {
 			strengths[k] = emd.exact();
 			upper[k] = strengths[k];
-			level[k] = Level::Exact;
+			known[k] = Known::Exact;
 			floorMax = std::max(floorMax, strengths[k]);
 		}
 	};
 	for (;;) {
 		int next = -1;
 		for (int k = 0; k < orientations; ++k)
-			if (level[k] != Level::Exact && (!prune || upper[k] >= floorMax) &&
+			if (known[k] != Known::Exact && (!prune || upper[k] >= floorMax) &&
 			    (next < 0 || upper[k] > upper[next]))
 				next = k;
 		if (next < 0)
@@ -304,7 +304,7 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 	}
 	int best = -1;
 	for (int k = 0; k < orientations; ++k)
-		if (level[k] == Level::Exact && (best < 0 || strengths[k] > strengths[best]))
+		if (known[k] == Known::Exact && (best < 0 || strengths[k] > strengths[best]))
 			best = k;
 	if (best < 0) {
 		// Rounding can leave every upper bound just below the floor (a lower
@@ -314,11 +314,11 @@ std::pair<float, float> compassAt(const uint8_t *centre, const Disc &disc, const
 		for (int k = 1; k < orientations; ++k)
 			if (strengths[k] > strengths[best])
 				best = k;
-		while (level[best] != Level::Exact)
+		while (known[best] != Known::Exact)
 			refine(best);
 	}
 	for (int k : { (best + orientations - 1) % orientations, (best + 1) % orientations })
-		while (level[k] != Level::Exact)
+		while (known[k] != Known::Exact)
 			refine(k);
 	const double s0 = strengths[best];
 	const double sm = strengths[(best + orientations - 1) % orientations];

@@ -258,8 +258,7 @@ std::unexpected<core::Error> invalid(std::string message)
 
 std::optional<std::string> checkOptions(const RenderOptions &options)
 {
-	RenderOptions copy = options;
-	const core::Validation v = copy.validate();
+	const core::Validation v = options.validate();
 	if (!v.ok())
 		return "render options: " + v.message;
 	return std::nullopt;

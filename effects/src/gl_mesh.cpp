@@ -249,13 +249,14 @@ public:
 		     size <= maxBlockSize && c > 0 && r > 0; size *= 2, c /= 2, r /= 2) {
 			const std::size_t level = levels_.size();
 			levels_.push_back({ size, c, r, std::vector<uint8_t>(std::size_t(c) * r) });
-			Level &here = levels_.back();
+			BlockLevel &here = levels_.back();
 			cv::parallel_for_(cv::Range(0, r), [&](const cv::Range &range) {
 				for (int by = range.start; by < range.end; ++by)
 					for (int bx = 0; bx < c; ++bx) {
 						bool children = true;
 						if (level > 0) {
-							const Level &below = levels_[level - 1];
+							const BlockLevel &below =
+							        levels_[level - 1];
 							for (int k = 0; k < 4 && children; ++k)
 								children =
 								        below.fan(2 * bx + k % 2,
@@ -293,7 +294,7 @@ public:
 	bool fine(int bx, int by) const { return levels_.empty() || !levels_[0].fan(bx, by); }
 
 private:
-	struct Level {
+	struct BlockLevel {
 		int size, cols, rows;
 		std::vector<uint8_t> fans;
 		bool fan(int bx, int by) const
@@ -302,7 +303,7 @@ private:
 		}
 	};
 
-	std::vector<Level> levels_;
+	std::vector<BlockLevel> levels_;
 };
 
 /// Collects the cells of the simplified mesh (per-pixel quads and fans),

@@ -571,8 +571,7 @@ core::Result<void> GlRenderer::draw(std::span<const float> weights, const Render
 {
 	if (impl_->count == 0)
 		return invalid("GL renderer: draw() before setInput()");
-	RenderOptions checked = options;
-	if (const core::Validation v = checked.validate(); !v.ok())
+	if (const core::Validation v = options.validate(); !v.ok())
 		return invalid("render options: " + v.message);
 	if (auto ok = checkWeights(weights, impl_->count); !ok)
 		return ok;
@@ -585,7 +584,7 @@ core::Result<void> GlRenderer::draw(std::span<const float> weights, const Render
 				return invalid("GL renderer: field " + std::to_string(i) + "->" +
 				               std::to_string(j) +
 				               " is needed (both weights are positive) but empty");
-	return impl_->drawTerms(weights, checked);
+	return impl_->drawTerms(weights, options);
 }
 
 core::Result<cv::Mat> GlRenderer::readback()
@@ -632,8 +631,7 @@ core::Result<cv::Mat> GlRenderer::renderLayers(const std::vector<WarpLayer> &lay
 		if (layers.size() > 4)
 			return invalid("GL renderer: 1 to 4 layers are needed, got " +
 			               std::to_string(layers.size()));
-		RenderOptions checked = options;
-		if (const core::Validation v = checked.validate(); !v.ok())
+		if (const core::Validation v = options.validate(); !v.ok())
 			return invalid("render options: " + v.message);
 		if (auto ok = checkLayers(layers, "GL renderer"); !ok)
 			return std::unexpected(ok.error());
@@ -649,7 +647,7 @@ core::Result<cv::Mat> GlRenderer::renderLayers(const std::vector<WarpLayer> &lay
 		}
 		if (auto ok = impl_->upload(imageList, fieldMatrix, confidenceList, true); !ok)
 			return std::unexpected(ok.error());
-		if (auto ok = impl_->drawTerms(weights, checked); !ok)
+		if (auto ok = impl_->drawTerms(weights, options); !ok)
 			return std::unexpected(ok.error());
 		return readback();
 	} catch (const cv::Exception &e) {

@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "timeslice/effects/confidence.h"
+
 namespace timeslice::effects {
 
 namespace {
@@ -12,10 +14,9 @@ namespace {
 void cleanField(const cv::Mat &flow, const cv::Mat &valid, const RenderOptions &options,
                 cv::Mat &field, cv::Mat &confidence)
 {
-	confidence = cv::Mat(flow.size(), CV_32F, cv::Scalar(1.0));
-	if (!valid.empty())
-		valid.convertTo(confidence, CV_32F, (1.0 - options.invalidConfidence) / 255.0,
-		                options.invalidConfidence);
+	// Every pixel gets a confidence of its own here: a NaN's is zeroed below.
+	confidence = valid.empty() ? cv::Mat(flow.size(), CV_32F, cv::Scalar(1.0))
+	                           : confidenceFromValidity(valid, options.invalidConfidence);
 	field = flow.clone();
 	for (int y = 0; y < field.rows; ++y) {
 		auto *f = field.ptr<cv::Vec2f>(y);

@@ -4,7 +4,7 @@
 
 namespace timeslice::effects {
 
-core::Validation RenderOptions::validate()
+core::Validation RenderOptions::validate() const
 {
 	core::Validation v;
 	if (connectednessRadius < 1 || connectednessRadius > 16) {

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "timeslice/core/bilinear.h"
 #include "timeslice/effects/lattice_view.h"
 
 namespace timeslice::effects {
@@ -82,16 +83,10 @@ core::Result<std::pair<std::size_t, std::size_t>> restoredNode(const core::Latti
 	return std::pair { c, static_cast<std::size_t>(r.frame) };
 }
 
-/// Bilinear sample of the CV_32FC2 \p flow at \p p (inside).
+/// Bilinear sample of the CV_32FC2 \p flow at \p p (the border replicated).
 cv::Point2f flowAt(const cv::Mat &flow, cv::Point2f p)
 {
-	const int x0 = std::clamp(static_cast<int>(std::floor(p.x)), 0, flow.cols - 2);
-	const int y0 = std::clamp(static_cast<int>(std::floor(p.y)), 0, flow.rows - 2);
-	const float fx = std::clamp(p.x - static_cast<float>(x0), 0.0f, 1.0f);
-	const float fy = std::clamp(p.y - static_cast<float>(y0), 0.0f, 1.0f);
-	const auto &a = flow.at<cv::Vec2f>(y0, x0), &b = flow.at<cv::Vec2f>(y0, x0 + 1);
-	const auto &c = flow.at<cv::Vec2f>(y0 + 1, x0), &d = flow.at<cv::Vec2f>(y0 + 1, x0 + 1);
-	const cv::Vec2f v = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy;
+	const cv::Vec2f v = core::sampleBilinear<cv::Vec2f>(flow, p.x, p.y);
 	return { v[0], v[1] };
 }
 

@@ -104,6 +104,24 @@ TEST(Bilinear, ThreeChannelReadsEqualTheirChannelsReadAlone)
 	}
 }
 
+TEST(Bilinear, FieldReadsEqualTheirComponentsReadAlone)
+{
+	cv::Mat field(7, 11, CV_32FC2);
+	cv::randu(field, -20.0f, 20.0f);
+	std::vector<cv::Mat> components;
+	cv::split(field, components);
+	std::mt19937 rng(5);
+	std::uniform_real_distribution<float> ux(-2.0f, 12.0f), uy(-2.0f, 8.0f);
+	for (int i = 0; i < 300; ++i) {
+		const float x = ux(rng), y = uy(rng);
+		const cv::Vec2f v = sampleBilinear<cv::Vec2f>(field, x, y);
+		for (int c = 0; c < 2; ++c) {
+			const float alone = sampleBilinear<float>(components[c], x, y);
+			EXPECT_EQ(std::memcmp(&v[c], &alone, sizeof(float)), 0) << x << ", " << y;
+		}
+	}
+}
+
 TEST(Bilinear, OneTapServesSeveralImagesOfOneSize)
 {
 	const cv::Mat a = plane({ 16, 16 }, 0.0f, 1.0f, 0.0f);

@@ -49,18 +49,21 @@ inline T bilinearBlend(const T &a, const T &b, const T &c, const T &d, float fx,
 /// \brief The bilinear read of \p image at \p tap.
 ///
 /// \tparam Pixel The element type of the image: float (CV_32FC1),
-///         cv::Vec3f (CV_32FC3) or cv::Vec3b (CV_8UC3, read as float).
-/// \return float for a one-channel image, cv::Vec3f for three channels.
+///         cv::Vec2f (CV_32FC2: a field), cv::Vec3f (CV_32FC3) or cv::Vec3b
+///         (CV_8UC3, read as float).
+/// \return float for a one-channel image, cv::Vec2f for two channels,
+///         cv::Vec3f for three.
 template <typename Pixel> inline auto sampleBilinear(const cv::Mat &image, const BilinearTap &tap)
 {
-	if constexpr (std::is_same_v<Pixel, float>) {
-		const float *r0 = image.ptr<float>(tap.y0);
-		const float *r1 = image.ptr<float>(tap.y1);
+	if constexpr (std::is_same_v<Pixel, float> || std::is_same_v<Pixel, cv::Vec2f>) {
+		const Pixel *r0 = image.ptr<Pixel>(tap.y0);
+		const Pixel *r1 = image.ptr<Pixel>(tap.y1);
 		return bilinearBlend(r0[tap.x0], r0[tap.x1], r1[tap.x0], r1[tap.x1], tap.fx,
 		                     tap.fy);
 	} else {
-		static_assert(std::is_same_v<Pixel, cv::Vec3f> || std::is_same_v<Pixel, cv::Vec3b>,
-		              "sampleBilinear reads float, cv::Vec3f or cv::Vec3b images");
+		static_assert(
+		        std::is_same_v<Pixel, cv::Vec3f> || std::is_same_v<Pixel, cv::Vec3b>,
+		        "sampleBilinear reads float, cv::Vec2f, cv::Vec3f or cv::Vec3b images");
 		const Pixel *r0 = image.ptr<Pixel>(tap.y0);
 		const Pixel *r1 = image.ptr<Pixel>(tap.y1);
 		return bilinearBlend(cv::Vec3f(r0[tap.x0]), cv::Vec3f(r0[tap.x1]),

@@ -11,8 +11,8 @@ namespace timeslice::effects {
 /// c = invalidConfidence + (1 - invalidConfidence) * valid / 255: 1 where the
 /// correspondence is consistent (255), \p invalidConfidence where it is
 /// occluded or unsure (0), so that such a pixel keeps a small share and still
-/// shows where nothing else covers it. interpolatePair() and pairInput() both
-/// convert their masks with this.
+/// shows where nothing else covers it. interpolatePair(), pairInput() and
+/// sampleInput() convert their masks with this.
 /// \param[in] valid CV_8UC1 (255 = valid, 0 = invalid), or empty.
 /// \param[in] invalidConfidence The confidence of an invalid pixel, in [0, 1]
 ///            (RenderOptions::invalidConfidence).

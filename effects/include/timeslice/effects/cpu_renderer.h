@@ -33,7 +33,9 @@ struct RenderOptions {
 	/// inconsistent both ways), when validity masks are given.
 	float invalidConfidence = 0.25f;
 
-	core::Validation validate();
+	/// \brief Invalid, naming each value, when one is out of its range;
+	/// nothing is adjusted.
+	core::Validation validate() const;
 };
 
 /// \brief One image to warp into the output, with its displacement already
