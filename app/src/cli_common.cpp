@@ -11,9 +11,10 @@ namespace timeslice::app {
 void addSolveOptions(CLI::App &cmd, SolveArgs &args)
 {
 	cmd.add_option("--preset", args.preset,
-	               "Correspondence solver: 'perceptual' (the paper's chapter 4 as written), "
-	               "'hybrid' (perceptual refined by a dense variational step) or 'flow' "
-	               "(OpenCV DIS optical flow, the baseline)")
+	               "Correspondence solver: 'perceptual' (the paper's chapter 4, with the "
+	               "departures README lists), 'hybrid' (perceptual fused per pixel with "
+	               "DIS and refined by a dense variational step) or 'flow' (OpenCV DIS "
+	               "optical flow, the baseline)")
 	        ->check(CLI::IsMember({ "perceptual", "hybrid", "flow" }))
 	        ->capture_default_str();
 	cmd.add_option("--constraints", args.constraints,

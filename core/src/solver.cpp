@@ -121,6 +121,51 @@ CorrespondenceSolver::create(const SolverOptions &options)
 
 using namespace solver_detail;
 
+namespace {
+
+/// The hybrid's steps after the perceptual fields in \p out: fusion with
+/// DIS per pixel where dense flow is consistent enough to be trusted, then
+/// the variational refinement of both fields. False when \p progress
+/// cancelled.
+bool fuseAndRefine(const cv::Mat &a, const cv::Mat &b, const cv::Mat &greyA, const cv::Mat &greyB,
+                   const SolverOptions &options, const ProgressCallback &progress, FieldPair &out)
+{
+	if (!report(progress, "fusion with dense flow", 0.85))
+		return false;
+	cv::Mat denseAB, denseBA;
+	both([&] { denseAB = disFlow(greyA, greyB); }, [&] { denseBA = disFlow(greyB, greyA); });
+	// Where dense flow is consistent almost nowhere (wide baselines), its
+	// per-pixel wins are coincidences of colour: it is not used at all.
+	const cv::Mat denseErrorAB = consistencyError(denseAB, denseBA);
+	const double denseConsistent =
+	        cv::countNonZero(denseErrorAB < options.consistencyTolerance) /
+	        static_cast<double>(a.total());
+	if (denseConsistent >= options.fusionMinConsistentFraction) {
+		const cv::Mat denseErrorBA = consistencyError(denseBA, denseAB);
+		const cv::Mat perceptualErrorAB = consistencyError(out.flowAToB, out.flowBToA);
+		const cv::Mat perceptualErrorBA = consistencyError(out.flowBToA, out.flowAToB);
+		cv::Mat fusedAB, fusedBA;
+		both(
+		        [&] {
+			        fusedAB = fuse(a, b, out.flowAToB, perceptualErrorAB, denseAB,
+			                       denseErrorAB, options);
+		        },
+		        [&] {
+			        fusedBA = fuse(b, a, out.flowBToA, perceptualErrorBA, denseBA,
+			                       denseErrorBA, options);
+		        });
+		out.flowAToB = std::move(fusedAB);
+		out.flowBToA = std::move(fusedBA);
+	}
+	if (!report(progress, "variational refinement", 0.9))
+		return false;
+	both([&] { refine(greyA, greyB, out.flowAToB, options); },
+	     [&] { refine(greyB, greyA, out.flowBToA, options); });
+	return true;
+}
+
+} // namespace
+
 Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b,
                                               const Constraints &constraints,
                                               const ProgressCallback &progress,
@@ -165,47 +210,9 @@ Result<FieldPair> CorrespondenceSolver::solve(const cv::Mat &a, const cv::Mat &b
 				return std::unexpected(fields.error());
 			out.flowAToB = std::move(fields->first);
 			out.flowBToA = std::move(fields->second);
-			if (options_.preset == Preset::Hybrid) {
-				if (!report(progress, "fusion with dense flow", 0.85))
+			if (options_.preset == Preset::Hybrid)
+				if (!fuseAndRefine(a, b, greyA, greyB, options_, progress, out))
 					return cancelled();
-				cv::Mat denseAB, denseBA;
-				both([&] { denseAB = disFlow(greyA, greyB); },
-				     [&] { denseBA = disFlow(greyB, greyA); });
-				// Where dense flow is consistent almost nowhere (wide
-				// baselines), its per-pixel wins are coincidences of
-				// colour: it is not used at all.
-				const cv::Mat denseErrorAB = consistencyError(denseAB, denseBA);
-				const double denseConsistent =
-				        cv::countNonZero(denseErrorAB <
-				                         options_.consistencyTolerance) /
-				        static_cast<double>(a.total());
-				if (denseConsistent >= options_.fusionMinConsistentFraction) {
-					const cv::Mat denseErrorBA =
-					        consistencyError(denseBA, denseAB);
-					const cv::Mat perceptualErrorAB =
-					        consistencyError(out.flowAToB, out.flowBToA);
-					const cv::Mat perceptualErrorBA =
-					        consistencyError(out.flowBToA, out.flowAToB);
-					cv::Mat fusedAB, fusedBA;
-					both(
-					        [&] {
-						        fusedAB = fuse(a, b, out.flowAToB,
-						                       perceptualErrorAB, denseAB,
-						                       denseErrorAB, options_);
-					        },
-					        [&] {
-						        fusedBA = fuse(b, a, out.flowBToA,
-						                       perceptualErrorBA, denseBA,
-						                       denseErrorBA, options_);
-					        });
-					out.flowAToB = std::move(fusedAB);
-					out.flowBToA = std::move(fusedBA);
-				}
-				if (!report(progress, "variational refinement", 0.9))
-					return cancelled();
-				both([&] { refine(greyA, greyB, out.flowAToB, options_); },
-				     [&] { refine(greyB, greyA, out.flowBToA, options_); });
-			}
 		}
 		out.validA = consistency(out.flowAToB, out.flowBToA, options_.consistencyTolerance);
 		out.validB = consistency(out.flowBToA, out.flowAToB, options_.consistencyTolerance);
