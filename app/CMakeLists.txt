@@ -9,6 +9,10 @@ timeslice_add_executable(timeslice
   SRCS ${TS_APP_SRCS}
   LINK_LIBS timeslice_core timeslice_effects timeslice_capture CLI11::CLI11 Threads::Threads)
 target_include_directories(timeslice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# The evaluation's DeepFlow and TV-L1 peers (OpenCV contrib's optflow): only
+# this program links it.
+find_package(OpenCV 4.5 REQUIRED COMPONENTS optflow)
+target_link_libraries(timeslice PRIVATE opencv_optflow)
 # take export muxes FFV1 packets into Matroska through libavformat.
 if(TS_HAVE_FFMPEG)
   target_link_libraries(timeslice PRIVATE PkgConfig::TS_FFMPEG timeslice_core_internal)

@@ -169,9 +169,11 @@ Command addEvalCommand(CLI::App &app)
 	CLI::App *cmd = app.add_subcommand(
 	        "eval", "Run the evaluation protocol: rebuild held-out frames and views of the "
 	                "data sets, print mean PSNR (RGB) and SSIM (luma, Gaussian 11, sigma 1.5) "
-	                "per set and method, peers (blend, DIS, Farneback, FFmpeg minterpolate "
-	                "where built) "
-	                "from the same run.\n"
+	                "per set and method, peers (blend; DIS, Farneback, DeepFlow and TV-L1 "
+	                "flows both ways, combined as Super SloMo's linear approximation; FFmpeg "
+	                "minterpolate where built) from the same run.\n"
+	                "Each flow peer also runs with its own flow per side only as "
+	                "NAME-oneway (dis-oneway, ...).\n"
 	                "Sets: " +
 	                        join(knownSetNames()));
 	cmd->add_option("DATA", args->data,

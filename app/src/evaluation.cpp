@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/optflow.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include "cli_common.h"
@@ -267,15 +268,26 @@ private:
 	cv::Mat a_, b_;
 };
 
-/// The protocol's optical-flow peers: flow in both directions, the linear
-/// approximation F_t->A = -t F_A->B, F_t->B = -(1 - t) F_B->A, backward
-/// warping of both images and (1 - t, t) blending.
+/// The optical-flow peers: flow in both directions, combined into the flows
+/// from the middle back to each image by the linear approximation of Super
+/// SloMo (Jiang et al., CVPR 2018, eq. 4),
+///   F_t->A = -(1 - t) t F_A->B + t^2 F_B->A,
+///   F_t->B = (1 - t)^2 F_A->B - t (1 - t) F_B->A,
+/// then backward warping of both images and (1 - t, t) blending. With
+/// Combination::OneWay each side uses its own flow only (F_t->A = -t F_A->B,
+/// F_t->B = -(1 - t) F_B->A), the rule this evaluation used first.
 class FlowPeer : public Method
 {
 public:
-	enum class Kind { Dis, Farneback };
-	explicit FlowPeer(Kind kind) : kind_(kind) {}
-	std::string name() const override { return kind_ == Kind::Dis ? "dis" : "farneback"; }
+	enum class Kind { Dis, Farneback, DeepFlow, TvL1 };
+	enum class Combination { Both, OneWay };
+	FlowPeer(Kind kind, Combination combination) : kind_(kind), combination_(combination) {}
+	std::string name() const override
+	{
+		static const char *const names[] = { "dis", "farneback", "deepflow", "tvl1" };
+		return std::string(names[static_cast<int>(kind_)]) +
+		       (combination_ == Combination::OneWay ? "-oneway" : "");
+	}
 
 	core::Result<void> prepare(const cv::Mat &a, const cv::Mat &b) override
 	{
@@ -289,7 +301,16 @@ public:
 
 	core::Result<cv::Mat> render(double t) override
 	{
-		cv::Mat wa = warp(a_, flowAB_, -t), wb = warp(b_, flowBA_, -(1.0 - t));
+		cv::Mat toA, toB;
+		if (combination_ == Combination::Both) {
+			cv::addWeighted(flowAB_, -(1.0 - t) * t, flowBA_, t * t, 0.0, toA);
+			cv::addWeighted(flowAB_, (1.0 - t) * (1.0 - t), flowBA_, -t * (1.0 - t),
+			                0.0, toB);
+		} else {
+			toA = flowAB_ * -t;
+			toB = flowBA_ * -(1.0 - t);
+		}
+		cv::Mat wa = warp(a_, toA), wb = warp(b_, toB);
 		cv::Mat out;
 		cv::addWeighted(wa, 1.0 - t, wb, t, 0.0, out);
 		return out;
@@ -299,24 +320,34 @@ private:
 	cv::Mat flow(const cv::Mat &from, const cv::Mat &to) const
 	{
 		cv::Mat f;
-		if (kind_ == Kind::Dis) {
+		switch (kind_) {
+		case Kind::Dis:
 			cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)
 			        ->calc(from, to, f);
-		} else {
+			break;
+		case Kind::Farneback:
 			cv::calcOpticalFlowFarneback(from, to, f, 0.5, 5, 15, 5, 7, 1.5, 0);
+			break;
+		case Kind::DeepFlow:
+			cv::optflow::createOptFlow_DeepFlow()->calc(from, to, f);
+			break;
+		case Kind::TvL1:
+			cv::optflow::createOptFlow_DualTVL1()->calc(from, to, f);
+			break;
 		}
 		return f;
 	}
 
-	static cv::Mat warp(const cv::Mat &image, const cv::Mat &flow, double scale)
+	/// \p image read at p + \p flow(p) for every pixel p of the output.
+	static cv::Mat warp(const cv::Mat &image, const cv::Mat &flow)
 	{
 		cv::Mat map(flow.size(), CV_32FC2);
 		for (int y = 0; y < flow.rows; ++y) {
 			const cv::Vec2f *f = flow.ptr<cv::Vec2f>(y);
 			cv::Vec2f *m = map.ptr<cv::Vec2f>(y);
 			for (int x = 0; x < flow.cols; ++x)
-				m[x] = cv::Vec2f(static_cast<float>(x + scale * f[x][0]),
-				                 static_cast<float>(y + scale * f[x][1]));
+				m[x] = cv::Vec2f(static_cast<float>(x) + f[x][0],
+				                 static_cast<float>(y) + f[x][1]);
 		}
 		cv::Mat out;
 		cv::remap(image, out, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
@@ -324,6 +355,7 @@ private:
 	}
 
 	Kind kind_;
+	Combination combination_;
 	cv::Mat a_, b_, flowAB_, flowBA_;
 };
 
@@ -366,9 +398,10 @@ private:
 std::vector<std::string> knownMethodNames()
 {
 #if TS_HAVE_AVFILTER
-	return { "blend", "dis", "farneback", "minterpolate", "perceptual", "hybrid", "flow" };
+	return { "blend",        "dis",        "farneback", "deepflow", "tvl1",
+		 "minterpolate", "perceptual", "hybrid",    "flow" };
 #else
-	return { "blend", "dis", "farneback", "perceptual", "hybrid", "flow" };
+	return { "blend", "dis", "farneback", "deepflow", "tvl1", "perceptual", "hybrid", "flow" };
 #endif
 }
 
@@ -377,10 +410,18 @@ core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
 {
 	if (name == "blend")
 		return std::make_unique<BlendMethod>();
-	if (name == "dis")
-		return std::make_unique<FlowPeer>(FlowPeer::Kind::Dis);
-	if (name == "farneback")
-		return std::make_unique<FlowPeer>(FlowPeer::Kind::Farneback);
+	static const std::pair<const char *, FlowPeer::Kind> flows[] = {
+		{ "dis", FlowPeer::Kind::Dis },
+		{ "farneback", FlowPeer::Kind::Farneback },
+		{ "deepflow", FlowPeer::Kind::DeepFlow },
+		{ "tvl1", FlowPeer::Kind::TvL1 },
+	};
+	for (const auto &[flowName, kind] : flows) {
+		if (name == flowName)
+			return std::make_unique<FlowPeer>(kind, FlowPeer::Combination::Both);
+		if (name == std::string(flowName) + "-oneway")
+			return std::make_unique<FlowPeer>(kind, FlowPeer::Combination::OneWay);
+	}
 #if TS_HAVE_AVFILTER
 	if (name == "minterpolate")
 		return makeMinterpolatePeer();

@@ -47,7 +47,7 @@ core::Result<std::vector<EvalSet>> discoverSets(const std::filesystem::path &roo
 /// Names of all sets the protocol knows, whether present or not.
 std::vector<std::string> knownSetNames();
 
-/// A peer interpolator (blend, DIS, Farneback) or a solver preset rendered
+/// A peer interpolator (blend, a flow peer, minterpolate) or a solver preset rendered
 /// through the CPU renderer. prepare() solves a pair once, render() makes an
 /// image at t from what prepare() computed.
 class Method
@@ -59,13 +59,15 @@ public:
 	virtual core::Result<cv::Mat> render(double t) = 0;
 };
 
-/// Builds a method by name: blend, dis, farneback, minterpolate (with
-/// libavfilter), perceptual, hybrid, flow.
+/// Builds a method by name: blend, dis, farneback, deepflow, tvl1 (each
+/// also as NAME-oneway), minterpolate (with libavfilter), perceptual,
+/// hybrid, flow.
 /// \p set holds name=value solver options applied to the solver presets.
 core::Result<std::unique_ptr<Method>> makeMethod(const std::string &name,
                                                  const std::vector<std::string> &set = {});
 
-/// Names makeMethod() accepts, peers first.
+/// The methods eval runs by default, peers first (makeMethod() also
+/// accepts the -oneway flow peers).
 std::vector<std::string> knownMethodNames();
 
 } // namespace timeslice::app

@@ -30,6 +30,7 @@ std::vector<Named> fieldsOf(SolverOptions &o)
 		{ "pyramidMinSize", &o.pyramidMinSize },
 		{ "coarseIterations", &o.coarseIterations },
 		{ "pyramidSearchRadius", &o.pyramidSearchRadius },
+		{ "invalidTransletKeepsPrediction", &o.invalidTransletKeepsPrediction },
 		{ "consistencyTolerance", &o.consistencyTolerance },
 		{ "photometricCheck", &o.photometricCheck },
 		{ "photometricStride", &o.photometricStride },

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <tuple>
 
 #include <opencv2/imgproc.hpp>
 
@@ -112,16 +113,51 @@ void dropPredictionsOutside(std::vector<cv::Point2f> &predicted, cv::Size sizeB)
 			q = cv::Point2f(nan, nan);
 }
 
-/// Field from \p from to \p to: the iterated match -> translets -> merge loop
-/// (ch. 4.5-4.7), then the dense field and its diffusion (ch. 4.8).
-///
-/// The paper diffuses inside every round. The next round's matching needs
-/// only H_{k-1} e_i (eq. 4.1), which the translets give directly, so the
-/// dense field is built and diffused once, after the last round; the result
-/// of the last round is the same, at a fraction of the cost.
-Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
-                               const Constraints &constraints, const cv::Mat &initial,
-                               const SolverOptions &options, int *matchedOut, int *transletsOut)
+/// What the rounds of matching found: the last round's translets, each
+/// edglet's matched position in B (its own where it was not matched), and
+/// how many were matched.
+struct Rounds {
+	TransletSet translets;
+	std::vector<cv::Point2f> pointsB;
+	int matched = 0;
+};
+
+/// One direction's field, with its last round's counts (SolveStats).
+struct DirectionField {
+	cv::Mat flow;
+	int matched = 0;
+	int translets = 0;
+};
+
+/// The next round's predictions (H_{k-1} e_i, eq. 4.1): each edglet moved by
+/// its segment's translet. One under an invalid translet is predicted at
+/// its position, or with \p keepPrevious where \p previous put it (empty:
+/// at its position); one with no finite prediction (no finite image under
+/// its translet, applyHomography(), or none before) at its position.
+std::vector<cv::Point2f> predictionsFromTranslets(const Prepared &from,
+                                                  const TransletSet &translets,
+                                                  const std::vector<cv::Point2f> &previous,
+                                                  bool keepPrevious)
+{
+	std::vector<cv::Point2f> predicted(from.points.size());
+	for (size_t i = 0; i < from.points.size(); ++i) {
+		const cv::Point2f p = from.points[i];
+		const int seg = from.segmentation.labels.at<int>(cvRound(p.y), cvRound(p.x));
+		const Translet &t = translets.translets[translets.transletOfSegment[seg]];
+		cv::Point2f q = p;
+		if (t.valid)
+			q = apply(t.bFromA, p);
+		else if (keepPrevious && !previous.empty())
+			q = previous[i];
+		predicted[i] = std::isfinite(q.x) && std::isfinite(q.y) ? q : p;
+	}
+	return predicted;
+}
+
+/// The iterated match -> translets -> merge loop (ch. 4.5-4.7) from \p from
+/// to \p to, its first round predicted by initialPredictions().
+Result<Rounds> matchRounds(const Prepared &from, const Prepared &to, const Constraints &constraints,
+                           const cv::Mat &initial, const SolverOptions &options)
 {
 	const size_t n = from.points.size();
 	MatchingInput input;
@@ -136,56 +172,61 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 	input.constraints = constraints.empty() ? nullptr : &constraints;
 	input.predictedInB = initialPredictions(from.points, initial, constraints);
 
-	std::vector<cv::Point2f> pointsB(n);
+	Rounds rounds;
+	rounds.pointsB.resize(n);
 	std::vector<bool> matched(n, false);
-	TransletSet translets;
 	double threshold = options.translets.mergeThreshold;
-
 	for (int k = 0; k < options.outerIterations; ++k) {
 		input.iteration = k;
 		dropPredictionsOutside(input.predictedInB, to.image.size());
 		auto matches = matchEdglets(input, options.matching);
 		if (!matches)
 			return std::unexpected(matches.error());
-		int count = 0;
+		rounds.matched = 0;
 		for (size_t i = 0; i < n; ++i) {
 			const int j = matches->targetOfSource[i];
 			matched[i] = j >= 0;
-			pointsB[i] = j >= 0 ? to.points[j] : from.points[i];
-			count += j >= 0;
+			rounds.pointsB[i] = j >= 0 ? to.points[j] : from.points[i];
+			rounds.matched += j >= 0;
 		}
-		*matchedOut = count;
-
-		auto estimated = estimateTranslets(from.segmentation, from.points, pointsB, matched,
-		                                   options.translets);
+		auto estimated = estimateTranslets(from.segmentation, from.points, rounds.pointsB,
+		                                   matched, options.translets);
 		if (!estimated)
 			return std::unexpected(estimated.error());
-		translets = std::move(*estimated);
-		auto merged = mergeTranslets(translets, from.segmentation, from.points, pointsB,
-		                             threshold, options.translets);
+		rounds.translets = std::move(*estimated);
+		auto merged = mergeTranslets(rounds.translets, from.segmentation, from.points,
+		                             rounds.pointsB, threshold, options.translets);
 		if (!merged)
 			return std::unexpected(merged.error());
 		threshold = std::max(options.translets.mergeThresholdFloor(),
 		                     threshold * options.translets.mergeThresholdDecay);
-
-		// Seed the next round with each edglet's translet transform.
-		input.predictedInB.assign(n, cv::Point2f());
-		for (size_t i = 0; i < n; ++i) {
-			const cv::Point2f p = from.points[i];
-			const int seg =
-			        from.segmentation.labels.at<int>(cvRound(p.y), cvRound(p.x));
-			const Translet &t = translets.translets[translets.transletOfSegment[seg]];
-			// A point with no finite image under its translet (applyHomography())
-			// keeps its position, as one under an invalid translet does.
-			const cv::Point2f q = t.valid ? apply(t.bFromA, p) : p;
-			input.predictedInB[i] = std::isfinite(q.x) && std::isfinite(q.y) ? q : p;
-		}
+		input.predictedInB =
+		        predictionsFromTranslets(from, rounds.translets, input.predictedInB,
+		                                 options.invalidTransletKeepsPrediction);
 	}
-	*transletsOut = static_cast<int>(translets.translets.size());
+	return rounds;
+}
+
+/// Field from \p from to \p to: matchRounds(), the photometric checks, then
+/// the dense field and its diffusion (ch. 4.8).
+///
+/// The paper diffuses inside every round. The next round's matching needs
+/// only H_{k-1} e_i (eq. 4.1), which the translets give directly, so the
+/// dense field is built and diffused once, after the last round; the result
+/// of the last round is the same, at a fraction of the cost.
+Result<DirectionField> solveDirection(const Prepared &from, const Prepared &to,
+                                      const Constraints &constraints, const cv::Mat &initial,
+                                      const SolverOptions &options)
+{
+	auto rounds = matchRounds(from, to, constraints, initial, options);
+	if (!rounds)
+		return std::unexpected(rounds.error());
+	TransletSet &translets = rounds->translets;
+	const std::vector<cv::Point2f> &pointsB = rounds->pointsB;
 	if (options.photometricCheck)
 		verifySegments(translets, from, to, options);
 	if (options.photometricRefinement > 0)
-		refineSegments(translets, from, to, pointsB, options);
+		refineSegments(translets, from, to, rounds->pointsB, options);
 
 	DenseField dense = denseFieldFromTranslets(translets, from.segmentation);
 
@@ -208,7 +249,56 @@ Result<cv::Mat> solveDirection(const Prepared &from, const Prepared &to,
 			fixed.at<uchar>(y, x) = 255;
 		}
 	}
-	return diffuseField(dense.flow, from.image, fixed, dense.known, options.diffusion);
+	auto flow = diffuseField(dense.flow, from.image, fixed, dense.known, options.diffusion);
+	if (!flow)
+		return std::unexpected(flow.error());
+	return DirectionField { std::move(*flow), rounds->matched,
+		                static_cast<int>(translets.translets.size()) };
+}
+
+/// The first round's seeds of the next finer level: the pair solved at
+/// half size with \p levels - 1 levels (fewer rounds and edglets, no
+/// refinement), its fields scaled up to \p a's size.
+Result<std::pair<cv::Mat, cv::Mat>> coarseSeeds(const cv::Mat &a, const cv::Mat &b,
+                                                const Constraints &constraints,
+                                                const SolverOptions &options, int levels,
+                                                SuperpixelCache &superpixelsA,
+                                                SuperpixelCache &superpixelsB)
+{
+	const cv::Size half((a.cols + 1) / 2, (a.rows + 1) / 2);
+	cv::Mat ha, hb;
+	cv::resize(a, ha, half, 0, 0, cv::INTER_AREA);
+	cv::resize(b, hb, half, 0, 0, cv::INTER_AREA);
+	SolverOptions coarse = options;
+	coarse.outerIterations = options.coarseIterations;
+	// Refined on a coarse level, a segment of uniform colour can slide
+	// to wherever its colour matches and mislead the next level's
+	// matching; on the wide baselines (temple ring k+-2, Middlebury
+	// 2006 from views 0 and 6) that cost more than it gained elsewhere:
+	// refinement is a polish of the full-size field only.
+	coarse.photometricRefinement = 0;
+	coarse.edglets.minEdglets = std::max(1, options.edglets.minEdglets / 2);
+	coarse.edglets.targetEdglets =
+	        std::max(coarse.edglets.minEdglets, options.edglets.targetEdglets / 2);
+	const float sx = static_cast<float>(half.width) / a.cols;
+	const float sy = static_cast<float>(half.height) / a.rows;
+	Constraints scaled = constraints;
+	for (RegionCorrespondence &r : scaled.regions)
+		for (auto *polygon : { &r.regionInA, &r.regionInB })
+			for (cv::Point2f &p : *polygon)
+				p = cv::Point2f(p.x * sx, p.y * sy);
+	SolveStats coarseStats;
+	auto fields = solvePerceptual(ha, hb, scaled, coarse, levels - 1, {}, coarseStats,
+	                              superpixelsA, superpixelsB);
+	if (!fields)
+		return std::unexpected(fields.error());
+	auto upsample = [&](const cv::Mat &f) {
+		cv::Mat up;
+		cv::resize(f, up, a.size(), 0, 0, cv::INTER_LINEAR);
+		cv::multiply(up, cv::Scalar(1.0f / sx, 1.0f / sy), up);
+		return up;
+	};
+	return std::make_pair(upsample(fields->first), upsample(fields->second));
 }
 
 } // namespace
@@ -226,41 +316,11 @@ solvePerceptual(const cv::Mat &a, const cv::Mat &b, const Constraints &constrain
 {
 	cv::Mat initAB, initBA;
 	if (levels > 1 && std::min(a.cols, a.rows) >= 2 * options.pyramidMinSize) {
-		const cv::Size half((a.cols + 1) / 2, (a.rows + 1) / 2);
-		cv::Mat ha, hb;
-		cv::resize(a, ha, half, 0, 0, cv::INTER_AREA);
-		cv::resize(b, hb, half, 0, 0, cv::INTER_AREA);
-		SolverOptions coarse = options;
-		coarse.outerIterations = options.coarseIterations;
-		// Refined on a coarse level, a segment of uniform colour can slide
-		// to wherever its colour matches and mislead the next level's
-		// matching; on the wide baselines (temple ring k+-2, Middlebury
-		// 2006 from views 0 and 6) that cost more than it gained elsewhere:
-		// refinement is a polish of the full-size field only.
-		coarse.photometricRefinement = 0;
-		coarse.edglets.minEdglets = std::max(1, options.edglets.minEdglets / 2);
-		coarse.edglets.targetEdglets =
-		        std::max(coarse.edglets.minEdglets, options.edglets.targetEdglets / 2);
-		const float sx = static_cast<float>(half.width) / a.cols;
-		const float sy = static_cast<float>(half.height) / a.rows;
-		Constraints scaled = constraints;
-		for (RegionCorrespondence &r : scaled.regions)
-			for (auto *polygon : { &r.regionInA, &r.regionInB })
-				for (cv::Point2f &p : *polygon)
-					p = cv::Point2f(p.x * sx, p.y * sy);
-		SolveStats coarseStats;
-		auto fields = solvePerceptual(ha, hb, scaled, coarse, levels - 1, {}, coarseStats,
-		                              superpixelsA, superpixelsB);
-		if (!fields)
-			return std::unexpected(fields.error());
-		auto upsample = [&](const cv::Mat &f) {
-			cv::Mat up;
-			cv::resize(f, up, a.size(), 0, 0, cv::INTER_LINEAR);
-			cv::multiply(up, cv::Scalar(1.0f / sx, 1.0f / sy), up);
-			return up;
-		};
-		initAB = upsample(fields->first);
-		initBA = upsample(fields->second);
+		auto seeds =
+		        coarseSeeds(a, b, constraints, options, levels, superpixelsA, superpixelsB);
+		if (!seeds)
+			return std::unexpected(seeds.error());
+		std::tie(initAB, initBA) = std::move(*seeds);
 	}
 
 	// Seeded by a coarser level, motion is already known to about a coarse
@@ -292,21 +352,18 @@ solvePerceptual(const cv::Mat &a, const cv::Mat &b, const Constraints &constrain
 	if (!report(progress, "matching, translets, diffusion", 0.4))
 		return cancelled();
 	const Constraints reversed = constraints.reversed();
-	Result<cv::Mat> ab, ba;
-	both(
-	        [&] {
-		        ab = solveDirection(*pa, *pb, constraints, initAB, level, &st.matchedAToB,
-		                            &st.transletsAToB);
-	        },
-	        [&] {
-		        ba = solveDirection(*pb, *pa, reversed, initBA, level, &st.matchedBToA,
-		                            &st.transletsBToA);
-	        });
+	Result<DirectionField> ab, ba;
+	both([&] { ab = solveDirection(*pa, *pb, constraints, initAB, level); },
+	     [&] { ba = solveDirection(*pb, *pa, reversed, initBA, level); });
 	if (!ab)
 		return std::unexpected(ab.error());
 	if (!ba)
 		return std::unexpected(ba.error());
-	return std::make_pair(std::move(*ab), std::move(*ba));
+	st.matchedAToB = ab->matched;
+	st.transletsAToB = ab->translets;
+	st.matchedBToA = ba->matched;
+	st.transletsBToA = ba->translets;
+	return std::make_pair(std::move(ab->flow), std::move(ba->flow));
 }
 
 } // namespace timeslice::core::solver_detail

@@ -249,6 +249,73 @@ TEST_F(Cli, EvalKeepsOnlyRingViewsHalfwayBetweenTheirKeys)
 	EXPECT_FALSE(fs::exists(path("bad.csv")));
 }
 
+namespace {
+
+/// Scores of one eval CSV: "set t method" -> PSNR (dB).
+std::map<std::string, double> csvPsnr(const std::string &csv)
+{
+	std::ifstream in(csv);
+	std::string line;
+	std::getline(in, line);
+	std::map<std::string, double> psnr;
+	while (std::getline(in, line)) {
+		std::stringstream fields(line);
+		std::string set, name, t, method, value;
+		std::getline(fields, set, ',');
+		std::getline(fields, name, ',');
+		std::getline(fields, t, ',');
+		std::getline(fields, method, ',');
+		std::getline(fields, value, ',');
+		psnr[set + " " + t + " " + method] = std::stod(value);
+	}
+	return psnr;
+}
+
+} // namespace
+
+/// The flow peers combine both flows as Super SloMo's linear approximation:
+/// on a zoom by 1.2 (where the flow back is not minus the flow forth) the
+/// midpoint comes out better than with each side's own flow (-oneway),
+/// which lands points up to a pixel off at the frame's edge; each of the
+/// four flows rebuilds it far better than a blend.
+TEST_F(Cli, EvalFlowPeersCombineBothFlows)
+{
+	const fs::path triplet = dir_ / "data" / "middlebury-other" / "zoom";
+	fs::create_directories(triplet);
+	const cv::Mat base = timeslice::test::texturedImage(cv::Size(192, 144), 5, 40);
+	const cv::Point2f centre(95.5f, 71.5f);
+	// Points move linearly from A to B: q -> centre + scale (q - centre),
+	// scale = 1 + 0.2 t, so frame t shows base at centre + (p - centre) / scale.
+	auto frame = [&](double t) {
+		const float scale = static_cast<float>(1.0 + 0.2 * t);
+		cv::Mat field(base.size(), CV_32FC2);
+		for (int y = 0; y < field.rows; ++y)
+			for (int x = 0; x < field.cols; ++x) {
+				const cv::Point2f p(static_cast<float>(x), static_cast<float>(y));
+				const cv::Point2f q = centre + (p - centre) * (1.0f / scale);
+				field.at<cv::Vec2f>(y, x) = cv::Vec2f(q.x - p.x, q.y - p.y);
+			}
+		return timeslice::test::sampleAlong(base, field);
+	};
+	cv::imwrite((triplet / "frame10.png").string(), frame(0.0));
+	cv::imwrite((triplet / "frame11.png").string(), frame(1.0));
+	cv::imwrite((triplet / "frame10i11.png").string(), frame(0.5));
+	const std::string csv = path("flows.csv");
+	const CliRun run = runTimeslice("eval " + (dir_ / "data").string() +
+	                                " --sets middlebury-other --methods "
+	                                "blend,dis,dis-oneway,farneback,deepflow,tvl1 -q --csv " +
+	                                csv);
+	ASSERT_EQ(run.exitCode, 0) << run.output;
+	auto psnr = csvPsnr(csv);
+	ASSERT_EQ(psnr.size(), 6u) << run.output;
+	const std::string key = "middlebury-other 0.5 ";
+	EXPECT_GT(psnr[key + "dis"], psnr[key + "dis-oneway"] + 0.5)
+	        << psnr[key + "dis"] << " vs " << psnr[key + "dis-oneway"];
+	for (const char *peer : { "dis", "farneback", "deepflow", "tvl1" })
+		EXPECT_GT(psnr[key + peer], psnr[key + "blend"] + 3.0)
+		        << peer << ": " << psnr[key + peer] << " vs blend " << psnr[key + "blend"];
+}
+
 /// The minterpolate peer runs FFmpeg's filter in-process: it rebuilds the
 /// midpoint of a textured image moving by (2, 1) pixels far better than a
 /// blend, and the held-out frames at 1/3 and 2/3 (from one run) each at
@@ -273,8 +340,7 @@ TEST_F(Cli, EvalRunsTheMinterpolatePeer)
 		cv::imwrite((selfie / name).string(), shifted(k / 3.0f));
 	}
 
-	if (runTimeslice("eval --help").output.find("farneback, minterpolate") ==
-	    std::string::npos) {
+	if (runTimeslice("eval --help").output.find("tvl1, minterpolate") == std::string::npos) {
 		const CliRun refused = runTimeslice("eval " + (dir_ / "data").string() +
 		                                    " --methods minterpolate");
 		EXPECT_NE(refused.exitCode, 0);
@@ -287,20 +353,7 @@ TEST_F(Cli, EvalRunsTheMinterpolatePeer)
 	                                " --methods blend,minterpolate -q --csv " +
 	                                csv);
 	ASSERT_EQ(run.exitCode, 0) << run.output;
-	std::ifstream in(csv);
-	std::string line;
-	std::getline(in, line);
-	std::map<std::string, double> psnr; // "set t method" -> dB
-	while (std::getline(in, line)) {
-		std::stringstream fields(line);
-		std::string set, name, t, method, value;
-		std::getline(fields, set, ',');
-		std::getline(fields, name, ',');
-		std::getline(fields, t, ',');
-		std::getline(fields, method, ',');
-		std::getline(fields, value, ',');
-		psnr[set + " " + t + " " + method] = std::stod(value);
-	}
+	auto psnr = csvPsnr(csv);
 	ASSERT_EQ(psnr.size(), 6u) << run.output;
 	// A whole (2, 1) step between the pair: far better than a blend. A
 	// third of it is sub-pixel, where a blend is already close, but a

@@ -61,6 +61,13 @@ struct SolverOptions {
 	int coarseIterations = 2;
 	/// Matching search radius (pixels) on a level seeded by a coarser one.
 	float pyramidSearchRadius = 16.0f;
+	/// From the second round on, each edglet is looked for around where its
+	/// segment's translet takes it. Under an invalid translet it is looked
+	/// for around its own position (false), or around where the round
+	/// before predicted it (true: the coarser level's field or the user's
+	/// correction in the first round, which the shrinking search radius
+	/// would otherwise no longer reach).
+	bool invalidTransletKeepsPrediction = false;
 	/// Photometric verification: each segment takes whichever of its own,
 	/// its neighbours' and the identity transform best explains its pixels
 	/// (mean grey difference, truncated at photometricTruncation grey levels,
