@@ -11,6 +11,7 @@
 #include <deque>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <system_error>
 #include <thread>
 
@@ -213,6 +214,77 @@ void captureLoop(CameraRun &cam, StopFlag &stop, std::int64_t startNs, std::int6
 	stop.notify();
 }
 
+/// A write error of \p cam: kept for the manifest, and the take stopped.
+void writeFailed(CameraRun &cam, StopFlag &stop, bool &failed, const core::Error &error)
+{
+	failed = true;
+	cam.errors.push_back(error.message);
+	stop.request("write failed: " + error.message);
+}
+
+/// The next item of \p cam's queue, waiting for one; while it waits longer
+/// than \p idle the writer syncs what it wrote on schedule. None once the
+/// capture has ended and the queue is empty.
+std::optional<Item> nextItem(CameraRun &cam, StopFlag &stop, bool &failed,
+                             std::chrono::milliseconds idle)
+{
+	Item item;
+	{
+		std::unique_lock lock(cam.mutex);
+		while (cam.queue.empty() && !cam.captureDone)
+			if (!cam.ready.wait_for(
+			            lock, idle,
+			            [&] { return !cam.queue.empty() || cam.captureDone; }) &&
+			    cam.writer && !failed) {
+				lock.unlock();
+				if (auto ok = cam.writer->syncIfDue(); !ok)
+					writeFailed(cam, stop, failed, ok.error());
+				lock.lock();
+			}
+		if (cam.queue.empty())
+			return std::nullopt;
+		item = std::move(cam.queue.front());
+		cam.queue.pop_front();
+		if (item.frame)
+			--cam.queuedFrames;
+		cam.depth.store(cam.queuedFrames);
+	}
+	cam.space.notify_one();
+	return item;
+}
+
+/// Stores \p item (a frame, or a drop the capture thread recorded) through
+/// \p cam's writer; \p record is its journal record, with the frame's
+/// offset and size once written (an FFV1 packet's size is known once it is
+/// encoded).
+Result<void> storeItem(CameraRun &cam, const Item &item, JournalRecord &record)
+{
+	if (!item.frame)
+		return cam.writer->recordDropped(record.sequence, record.deviceNs, record.hostNs);
+	auto written = cam.writer->writeFrame(record.sequence, record.deviceNs, record.hostNs,
+	                                      item.frame->data.data(), item.frame->data.size());
+	if (!written)
+		return std::unexpected(written.error());
+	record = *written;
+	return {};
+}
+
+/// Stops the take when the free space under \p takeDir falls below \p
+/// floor; a free space that cannot be read is not a full disk: it is said
+/// once (\p warned), and the take goes on.
+void watchFreeSpace(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::uint64_t floor,
+                    bool &warned)
+{
+	const auto free = freeBytesAt(takeDir);
+	if (!free && !warned) {
+		cam.errors.push_back(free.error().message);
+		warned = true;
+	} else if (free && *free < floor) {
+		stop.request("free space on " + takeDir.string() + " fell to " + megabytes(*free) +
+		             ", below the floor of " + megabytes(floor));
+	}
+}
+
 void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::uint64_t floor)
 {
 	bool failed = false;
@@ -220,46 +292,15 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 	std::uint64_t last = 0;
 	// A writer that idles still syncs what it wrote on schedule.
 	const auto idle = std::max(cam.syncInterval, std::chrono::milliseconds(10));
-	auto fail = [&](const core::Error &error) {
-		failed = true;
-		cam.errors.push_back(error.message);
-		stop.request("write failed: " + error.message);
-	};
 	bool warnedFree = false;
-	for (;;) {
-		Item item;
-		{
-			std::unique_lock lock(cam.mutex);
-			while (cam.queue.empty() && !cam.captureDone)
-				if (!cam.ready.wait_for(lock, idle,
-				                        [&] {
-					                        return !cam.queue.empty() ||
-					                               cam.captureDone;
-				                        }) &&
-				    cam.writer && !failed) {
-					lock.unlock();
-					if (auto ok = cam.writer->syncIfDue(); !ok)
-						fail(ok.error());
-					lock.lock();
-				}
-			if (cam.queue.empty())
-				break;
-			item = std::move(cam.queue.front());
-			cam.queue.pop_front();
-			if (item.frame)
-				--cam.queuedFrames;
-			cam.depth.store(cam.queuedFrames);
-		}
-		cam.space.notify_one();
-		// A frame's offset and size are the writer's to say (an FFV1 packet's
-		// size is known once it is encoded).
-		JournalRecord record = item.frame ? JournalRecord { JournalKind::Frame,
-			                                            item.frame->sequence,
-			                                            item.frame->deviceNs,
-			                                            item.frame->hostNs,
-			                                            0,
-			                                            0 }
-		                                  : item.dropped;
+	while (auto item = nextItem(cam, stop, failed, idle)) {
+		JournalRecord record = item->frame ? JournalRecord { JournalKind::Frame,
+			                                             item->frame->sequence,
+			                                             item->frame->deviceNs,
+			                                             item->frame->hostNs,
+			                                             0,
+			                                             0 }
+		                                   : item->dropped;
 		if (haveLast && record.sequence > last + 1)
 			cam.gaps.fetch_add(record.sequence - last - 1);
 		haveLast = true;
@@ -270,7 +311,7 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 			cam.records.push_back(JournalRecord { JournalKind::Dropped, record.sequence,
 			                                      record.deviceNs, record.hostNs, 0,
 			                                      0 });
-			if (item.frame)
+			if (item->frame)
 				cam.dropped.fetch_add(1);
 		};
 		if (failed) {
@@ -279,52 +320,29 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 		}
 		if (!cam.writer) { // monitor only: the frame is seen, not kept
 			cam.records.push_back(record);
-			if (item.frame) {
+			if (item->frame) {
 				cam.frames.fetch_add(1);
-				cam.bytes.fetch_add(item.frame->data.size());
+				cam.bytes.fetch_add(item->frame->data.size());
 			}
 			continue;
 		}
-		Result<void> ok;
-		if (item.frame) {
-			auto written = cam.writer->writeFrame(
-			        record.sequence, record.deviceNs, record.hostNs,
-			        item.frame->data.data(), item.frame->data.size());
-			if (written)
-				record = *written;
-			else
-				ok = std::unexpected(written.error());
-		} else {
-			ok = cam.writer->recordDropped(record.sequence, record.deviceNs,
-			                               record.hostNs);
-		}
-		if (!ok) {
-			fail(ok.error());
+		if (auto ok = storeItem(cam, *item, record); !ok) {
+			writeFailed(cam, stop, failed, ok.error());
 			journalDropped();
 			continue;
 		}
 		cam.records.push_back(record);
-		if (item.frame) {
+		if (item->frame) {
 			cam.frames.fetch_add(1);
 			cam.bytes.fetch_add(record.size);
-			if (floor > 0) {
-				const auto free = freeBytesAt(takeDir);
-				if (!free && !warnedFree) {
-					// Not a full disk: say so once, keep recording.
-					cam.errors.push_back(free.error().message);
-					warnedFree = true;
-				} else if (free && *free < floor) {
-					stop.request("free space on " + takeDir.string() +
-					             " fell to " + megabytes(*free) +
-					             ", below the floor of " + megabytes(floor));
-				}
-			}
+			if (floor > 0)
+				watchFreeSpace(cam, stop, takeDir, floor, warnedFree);
 		}
 	}
 	// Whatever was acknowledged reaches the disk before the take is closed.
 	if (cam.writer && !failed)
 		if (auto ok = cam.writer->sync(); !ok)
-			fail(ok.error());
+			writeFailed(cam, stop, failed, ok.error());
 }
 
 /// Writes \p track as a 32-bit float WAV file.
@@ -464,33 +482,29 @@ std::vector<double> driftsMs(const std::vector<std::unique_ptr<CameraRun>> &cams
 	return slip;
 }
 
-} // namespace
+using Cameras = std::vector<std::unique_ptr<CameraRun>>;
 
-Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const RecorderOptions &options)
+/// A take is never overwritten: \p takeDir must not exist (the recorder
+/// holding it is named when there is one).
+Result<void> checkNewTake(const fs::path &takeDir)
 {
-	const core::Validation valid = rig.validate();
-	if (!valid.ok())
-		return core::makeError(ErrorCode::InvalidArgument, valid.message);
 	std::error_code ec;
-	const bool monitor = options.monitorOnly;
-	if (!monitor && fs::exists(takeDir, ec)) {
-		if (const auto who = core::takeRecorder(takeDir))
-			return core::makeError(ErrorCode::Busy,
-			                       takeDir.string() +
-			                               ": another recorder is writing this take (" +
-			                               *who + ")");
-		return core::makeError(ErrorCode::InvalidArgument,
+	if (!fs::exists(takeDir, ec))
+		return {};
+	if (const auto who = core::takeRecorder(takeDir))
+		return core::makeError(ErrorCode::Busy,
 		                       takeDir.string() +
-		                               ": exists already; a take is never overwritten");
-	}
-	const std::uint64_t floor = options.minFreeBytes >= 0
-	                                    ? static_cast<std::uint64_t>(options.minFreeBytes)
-	                                    : rig.recording.minFreeMb * 1'000'000;
-	const fs::path parent = takeDir.has_parent_path() ? takeDir.parent_path() : fs::path(".");
+		                               ": another recorder is writing this take (" + *who +
+		                               ")");
+	return core::makeError(ErrorCode::InvalidArgument,
+	                       takeDir.string() + ": exists already; a take is never overwritten");
+}
 
-	// Open everything before creating anything: a camera that cannot be
-	// opened leaves no take behind and starts no other camera.
-	std::vector<std::unique_ptr<CameraRun>> cams;
+/// Every camera of \p rig opened (none started): one that cannot be opened
+/// fails them all.
+Result<Cameras> openCameras(const Rig &rig, const RecorderOptions &options)
+{
+	Cameras cams;
 	for (const auto &config : rig.cameras) {
 		auto source = openSource(config);
 		if (!source)
@@ -503,70 +517,91 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 		cam->syncInterval = std::chrono::milliseconds(rig.recording.syncIntervalMs);
 		cams.push_back(std::move(cam));
 	}
-	fs::path existing = parent;
+	return cams;
+}
+
+/// The nearest folder of \p path that exists (where the free space is
+/// measured before the take's folder is made).
+fs::path existingAncestor(const fs::path &path)
+{
+	std::error_code ec;
+	fs::path existing = path;
 	while (!existing.empty() && !fs::exists(existing, ec))
 		existing = existing.parent_path();
-	if (!monitor && floor > 0) {
-		const auto free = freeBytesAt(existing.empty() ? fs::path(".") : existing);
-		if (!free)
-			return std::unexpected(free.error());
-		if (*free < floor)
-			return core::makeError(
-			        ErrorCode::IoError,
-			        "only " + megabytes(*free) + " free on " + existing.string() +
-			                ", below the floor of " + megabytes(floor) +
-			                " (recording.min_free_mb); nothing recorded");
-	}
+	return existing.empty() ? fs::path(".") : existing;
+}
 
-	core::TakeManifest manifest = initialManifest(rig, takeDir, options);
-	std::unique_ptr<core::TakeWriter> writer;
-	if (!monitor) {
-		core::TakeWriterOptions durability;
-		durability.syncInterval = std::chrono::milliseconds(rig.recording.syncIntervalMs);
-		auto created = core::TakeWriter::create(takeDir, manifest, durability);
-		if (!created)
-			return std::unexpected(created.error());
-		writer = std::move(*created);
-		for (std::size_t i = 0; i < cams.size(); ++i)
-			cams[i]->writer = &writer->camera(i);
-	}
+/// At least \p floor bytes free where the take will be (\p existing: its
+/// nearest existing folder); a floor of 0 checks nothing.
+Result<void> checkFreeSpace(const fs::path &existing, std::uint64_t floor)
+{
+	if (floor == 0)
+		return {};
+	const auto free = freeBytesAt(existing);
+	if (!free)
+		return std::unexpected(free.error());
+	if (*free < floor)
+		return core::makeError(ErrorCode::IoError,
+		                       "only " + megabytes(*free) + " free on " +
+		                               existing.string() + ", below the floor of " +
+		                               megabytes(floor) +
+		                               " (recording.min_free_mb); nothing recorded");
+	return {};
+}
 
-	// The take's clock starts before the first camera does: a camera that
-	// takes long to start (a network camera) loses its first frames, the
-	// others do not gain extra ones.
-	const std::int64_t startNs = hostNowNs();
+/// Starts every camera; when one fails, those started are stopped again.
+Result<void> startCameras(const Cameras &cams, const Rig &rig)
+{
 	for (std::size_t i = 0; i < cams.size(); ++i)
 		if (auto ok = cams[i]->source->start(); !ok) {
 			for (std::size_t k = 0; k < i; ++k)
 				cams[k]->source->stop();
-			if (writer) {
-				writer.reset();
-				fs::remove_all(takeDir, ec); // it holds no frame yet
-			}
 			return core::makeError(ErrorCode::IoError,
 			                       "camera '" + rig.cameras[i].id +
 			                               "' did not start: " + ok.error().message);
 		}
+	return {};
+}
 
-	StopFlag stop;
-	const auto durationNs = static_cast<std::int64_t>(options.durationS * 1e9);
-	const bool preview = static_cast<bool>(options.onPreview);
-	const std::uint64_t writerFloor = monitor ? 0 : floor;
-	std::vector<std::jthread> threads;
-	for (auto &cam : cams) {
-		CameraRun *c = cam.get();
-		threads.emplace_back([c, &stop, startNs, durationNs, &options, preview] {
-			captureLoop(*c, stop, startNs, durationNs, options.maxFramesPerCamera,
-			            preview);
-		});
-		threads.emplace_back([c, &stop, &takeDir, writerFloor] {
-			writerLoop(*c, stop, takeDir, writerFloor);
-		});
+/// What the status line shows: per camera its counts since the last status,
+/// \p dt seconds ago (\p lastFrames and \p lastBytes are updated).
+RecorderStatus statusNow(const Cameras &cams, const Rig &rig, std::int64_t startNs, double dt,
+                         std::vector<std::uint64_t> &lastFrames, std::uint64_t &lastBytes)
+{
+	RecorderStatus status;
+	status.elapsedS = static_cast<double>(hostNowNs() - startNs) / 1e9;
+	const std::vector<double> drift = driftsMs(cams);
+	std::uint64_t bytes = 0;
+	for (std::size_t i = 0; i < cams.size(); ++i) {
+		CameraStatus s;
+		s.id = rig.cameras[i].id;
+		s.frames = cams[i]->frames.load();
+		s.dropped = cams[i]->dropped.load();
+		s.sequenceGaps = cams[i]->gaps.load();
+		s.queueDepth = cams[i]->depth.load();
+		s.fps = static_cast<double>(s.frames - lastFrames[i]) / dt;
+		s.driftMs = drift[i];
+		s.lost = cams[i]->lost.load();
+		if (s.lost) {
+			const std::lock_guard lock(cams[i]->mutex);
+			s.error = cams[i]->lostMessage;
+		}
+		lastFrames[i] = s.frames;
+		bytes += cams[i]->bytes.load();
+		status.cameras.push_back(s);
 	}
-	PreviewThread previewThread(cams, options);
+	status.diskMBps = static_cast<double>(bytes - lastBytes) / 1e6 / dt;
+	lastBytes = bytes;
+	return status;
+}
 
-	// Status and stop conditions; the capture threads stop themselves at the
-	// duration, this loop only notices.
+/// Waits until every camera's capture has ended or something stops the
+/// take, reporting the status every options.statusInterval; the capture
+/// threads stop themselves at the duration, this loop only notices.
+/// \p freeSpaceAt is where the status line measures the free space.
+void superviseTake(const Cameras &cams, const Rig &rig, const RecorderOptions &options,
+                   StopFlag &stop, std::int64_t startNs, const fs::path &freeSpaceAt)
+{
 	const auto tick = std::min(options.statusInterval, std::chrono::milliseconds(100));
 	auto lastStatus = std::chrono::steady_clock::now();
 	std::vector<std::uint64_t> lastFrames(cams.size(), 0);
@@ -579,64 +614,80 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 			allDone = allDone && cam->captureDone;
 		}
 		if (allDone || stop.requested())
-			break;
+			return;
 		if (options.stopRequested && options.stopRequested()) {
 			stop.request("interrupted");
-			break;
+			return;
 		}
 		const auto now = std::chrono::steady_clock::now();
 		if (options.onStatus && now - lastStatus >= options.statusInterval) {
 			const double dt = std::chrono::duration<double>(now - lastStatus).count();
-			RecorderStatus status;
-			status.elapsedS = static_cast<double>(hostNowNs() - startNs) / 1e9;
-			const std::vector<double> drift = driftsMs(cams);
-			std::uint64_t bytes = 0;
-			for (std::size_t i = 0; i < cams.size(); ++i) {
-				CameraStatus s;
-				s.id = rig.cameras[i].id;
-				s.frames = cams[i]->frames.load();
-				s.dropped = cams[i]->dropped.load();
-				s.sequenceGaps = cams[i]->gaps.load();
-				s.queueDepth = cams[i]->depth.load();
-				s.fps = static_cast<double>(s.frames - lastFrames[i]) / dt;
-				s.driftMs = drift[i];
-				s.lost = cams[i]->lost.load();
-				if (s.lost) {
-					const std::lock_guard lock(cams[i]->mutex);
-					s.error = cams[i]->lostMessage;
-				}
-				lastFrames[i] = s.frames;
-				bytes += cams[i]->bytes.load();
-				status.cameras.push_back(s);
-			}
-			status.diskMBps = static_cast<double>(bytes - lastBytes) / 1e6 / dt;
-			lastBytes = bytes;
-			status.freeBytes = freeBytesAt(monitor ? existing : takeDir).value_or(0);
+			RecorderStatus status =
+			        statusNow(cams, rig, startNs, dt, lastFrames, lastBytes);
+			status.freeBytes = freeBytesAt(freeSpaceAt).value_or(0);
 			options.onStatus(status);
 			lastStatus = now;
 		}
 	}
-	std::string reason = stop.reason();
-	if (reason.empty()) {
-		// Every camera ended by itself: name the common cause, if there is one.
-		std::string common;
-		for (auto &cam : cams) {
-			const std::lock_guard lock(cam->mutex);
-			const std::string why = cam->endReason;
-			if (why == "lost")
-				continue;
-			common = common.empty() || common == why ? why : "mixed";
-		}
-		reason = common.empty() || common == "mixed" ? "all cameras finished" : common;
+}
+
+/// Why the take ended: what stopped it, or else the cause every camera
+/// ended by (a lost camera aside), or "all cameras finished".
+std::string endReason(const StopFlag &stop, const Cameras &cams)
+{
+	if (std::string reason = stop.reason(); !reason.empty())
+		return reason;
+	std::string common;
+	for (auto &cam : cams) {
+		const std::lock_guard lock(cam->mutex);
+		const std::string why = cam->endReason;
+		if (why == "lost")
+			continue;
+		common = common.empty() || common == why ? why : "mixed";
 	}
+	return common.empty() || common == "mixed" ? "all cameras finished" : common;
+}
+
+/// Records with the cameras started: a capture and a writer thread per
+/// camera (the writers stop the take below \p writerFloor bytes free, 0:
+/// never), the preview, and the supervision until the take ends; returns
+/// why it ended, with every thread joined.
+std::string runTake(Cameras &cams, const Rig &rig, const RecorderOptions &options,
+                    const fs::path &takeDir, std::int64_t startNs, std::uint64_t writerFloor,
+                    const fs::path &freeSpaceAt)
+{
+	StopFlag stop;
+	const auto durationNs = static_cast<std::int64_t>(options.durationS * 1e9);
+	const bool preview = static_cast<bool>(options.onPreview);
+	std::vector<std::jthread> threads;
+	for (auto &cam : cams) {
+		CameraRun *c = cam.get();
+		threads.emplace_back([c, &stop, startNs, durationNs, &options, preview] {
+			captureLoop(*c, stop, startNs, durationNs, options.maxFramesPerCamera,
+			            preview);
+		});
+		threads.emplace_back([c, &stop, &takeDir, writerFloor] {
+			writerLoop(*c, stop, takeDir, writerFloor);
+		});
+	}
+	PreviewThread previewThread(cams, options);
+	superviseTake(cams, rig, options, stop, startNs, freeSpaceAt);
+	const std::string reason = endReason(stop, cams);
 	stop.request(reason);
 	for (auto &cam : cams)
 		cam->source->stop();
 	threads.clear(); // joins capture and writer threads
 	previewThread.finish();
+	return reason;
+}
 
+/// After the threads have joined: each camera's statistics, gaps and sound
+/// into \p manifest (a lost camera journalled as lost), and every error met
+/// on the way. Returns whether a camera was lost.
+bool finishCameras(Cameras &cams, core::TakeManifest &manifest, const fs::path &takeDir,
+                   bool monitor, std::vector<std::string> &errors)
+{
 	bool anyLost = false;
-	std::vector<std::string> errors;
 	for (std::size_t i = 0; i < cams.size(); ++i) {
 		CameraRun &cam = *cams[i];
 		core::TakeCamera &t = manifest.cameras[i];
@@ -671,6 +722,66 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 				t.audioStartNs = track->startNs;
 		}
 	}
+	return anyLost;
+}
+
+} // namespace
+
+Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const RecorderOptions &options)
+{
+	const core::Validation valid = rig.validate();
+	if (!valid.ok())
+		return core::makeError(ErrorCode::InvalidArgument, valid.message);
+	const bool monitor = options.monitorOnly;
+	if (!monitor)
+		if (auto ok = checkNewTake(takeDir); !ok)
+			return std::unexpected(ok.error());
+	const std::uint64_t floor = options.minFreeBytes >= 0
+	                                    ? static_cast<std::uint64_t>(options.minFreeBytes)
+	                                    : rig.recording.minFreeMb * 1'000'000;
+
+	// Open everything before creating anything: a camera that cannot be
+	// opened leaves no take behind and starts no other camera.
+	auto opened = openCameras(rig, options);
+	if (!opened)
+		return std::unexpected(opened.error());
+	Cameras &cams = *opened;
+	const fs::path existing =
+	        existingAncestor(takeDir.has_parent_path() ? takeDir.parent_path() : fs::path("."));
+	if (!monitor)
+		if (auto ok = checkFreeSpace(existing, floor); !ok)
+			return std::unexpected(ok.error());
+
+	core::TakeManifest manifest = initialManifest(rig, takeDir, options);
+	std::unique_ptr<core::TakeWriter> writer;
+	if (!monitor) {
+		core::TakeWriterOptions durability;
+		durability.syncInterval = std::chrono::milliseconds(rig.recording.syncIntervalMs);
+		auto created = core::TakeWriter::create(takeDir, manifest, durability);
+		if (!created)
+			return std::unexpected(created.error());
+		writer = std::move(*created);
+		for (std::size_t i = 0; i < cams.size(); ++i)
+			cams[i]->writer = &writer->camera(i);
+	}
+
+	// The take's clock starts before the first camera does: a camera that
+	// takes long to start (a network camera) loses its first frames, the
+	// others do not gain extra ones.
+	const std::int64_t startNs = hostNowNs();
+	if (auto started = startCameras(cams, rig); !started) {
+		if (writer) {
+			writer.reset();
+			std::error_code ec;
+			fs::remove_all(takeDir, ec); // it holds no frame yet
+		}
+		return std::unexpected(started.error());
+	}
+
+	std::string reason = runTake(cams, rig, options, takeDir, startNs, monitor ? 0 : floor,
+	                             monitor ? existing : takeDir);
+	std::vector<std::string> errors;
+	const bool anyLost = finishCameras(cams, manifest, takeDir, monitor, errors);
 	if (anyLost && !reason.starts_with("free space") && !reason.starts_with("write failed"))
 		reason += " (a camera was lost; see its gaps)";
 	manifest.complete = true;
