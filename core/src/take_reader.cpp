@@ -71,6 +71,62 @@ Result<void> rewriteJournal(const fs::path &path, int version, std::size_t frame
 
 } // namespace
 
+Result<TakeReader::CameraFiles> TakeReader::readCameraFiles(const fs::path &dir,
+                                                            const std::string &storage,
+                                                            const TakeCamera &cam,
+                                                            std::vector<std::string> &notes)
+{
+	const fs::path jPath = journalPath(dir, cam.id);
+	const fs::path fPath = framesPath(dir, cam.id, storage);
+	const std::size_t size = frameBytes(cam.format, cam.width, cam.height);
+	auto scan = internal::scanJournal(jPath, size);
+	if (!scan)
+		return std::unexpected(scan.error());
+	std::error_code ec;
+	const std::uintmax_t framesBytes = fs::file_size(fPath, ec);
+	if (ec)
+		return makeError(ErrorCode::InvalidData,
+		                 fPath.string() + ": missing frame store (" + ec.message() + ")");
+	// Keep the records whose frame is wholly on disk, after the frame before
+	// it: a frame whose bytes were cut (or never reached the disk before a
+	// power cut took the file's length) is not there to read.
+	const bool packets = storage == "ffv1";
+	CameraFiles files;
+	std::uint64_t frameEnd = 0, missing = 0;
+	for (const auto &r : scan->records) {
+		if (r.kind == JournalKind::Frame) {
+			const bool sizeOk = packets ? r.size > 0 : r.size == size;
+			if (!sizeOk || r.offset < frameEnd || r.offset + r.size > framesBytes) {
+				++missing;
+				continue;
+			}
+			frameEnd = r.offset + r.size;
+		}
+		files.records.push_back(r);
+	}
+	const std::uint64_t recordBytes = internal::recordSize(scan->version);
+	files.version = scan->version;
+	files.rewrite = scan->badSlots > 0 || missing > 0;
+	files.journalKeep = internal::kJournalHeaderSize + scan->records.size() * recordBytes +
+	                    scan->badSlots * recordBytes;
+	files.journalFileBytes = scan->fileBytes;
+	files.frameStoreKeep = frameEnd;
+	files.frameStoreFileBytes = framesBytes;
+	if (scan->tornBytes > 0)
+		notes.push_back(cam.id + ": " + count(scan->tornBytes, "torn byte") +
+		                " at the end of its journal");
+	if (scan->badSlots > 0)
+		notes.push_back(cam.id + ": " + count(scan->badSlots, "unreadable record") +
+		                " inside its journal");
+	if (missing > 0)
+		notes.push_back(cam.id + ": " + count(missing, "journal record") +
+		                " without their frame on disk");
+	if (framesBytes > frameEnd)
+		notes.push_back(cam.id + ": " + count(framesBytes - frameEnd, "byte") +
+		                " of frame store that no record acknowledges");
+	return files;
+}
+
 Result<TakeReader> TakeReader::open(const fs::path &dir)
 {
 	std::error_code ec;
@@ -96,69 +152,21 @@ Result<TakeReader> TakeReader::open(const fs::path &dir)
 	const bool live = reader.recording();
 	bool needsRepair = !reader.manifest_.complete && !reader.manifest_.repaired;
 	std::vector<std::string> notes;
-	const bool packets = reader.manifest_.storage == "ffv1";
 	for (auto &cam : reader.manifest_.cameras) {
-		const fs::path jPath = journalPath(dir, cam.id);
-		const fs::path fPath = framesPath(dir, cam.id, reader.manifest_.storage);
-		const std::size_t size = frameBytes(cam.format, cam.width, cam.height);
-		auto scan = internal::scanJournal(jPath, size);
-		if (!scan)
-			return std::unexpected(scan.error());
-		const std::uintmax_t framesBytes = fs::file_size(fPath, ec);
-		if (ec)
-			return makeError(ErrorCode::InvalidData, fPath.string() +
-			                                                 ": missing frame store (" +
-			                                                 ec.message() + ")");
-		// Keep the records whose frame is wholly on disk, after the frame
-		// before it: a frame whose bytes were cut (or never reached the disk
-		// before a power cut took the file's length) is not there to read.
-		std::vector<JournalRecord> kept;
-		std::uint64_t frameEnd = 0, missing = 0;
-		for (const auto &r : scan->records) {
-			if (r.kind == JournalKind::Frame) {
-				const bool sizeOk = packets ? r.size > 0 : r.size == size;
-				if (!sizeOk || r.offset < frameEnd ||
-				    r.offset + r.size > framesBytes) {
-					++missing;
-					continue;
-				}
-				frameEnd = r.offset + r.size;
-			}
-			kept.push_back(r);
-		}
-		const bool rewrite = scan->badSlots > 0 || missing > 0;
-		const std::uint64_t recordBytes = internal::recordSize(scan->version);
-		reader.journalRewrite_.push_back(rewrite);
-		reader.journalKeep_.push_back(internal::kJournalHeaderSize +
-		                              scan->records.size() * recordBytes +
-		                              scan->badSlots * recordBytes);
-		reader.journalFileBytes_.push_back(scan->fileBytes);
-		reader.frameStoreKeep_.push_back(frameEnd);
-		reader.frameStoreFileBytes_.push_back(framesBytes);
-		reader.journalVersions_.push_back(scan->version);
-		if (scan->tornBytes > 0)
-			notes.push_back(cam.id + ": " + count(scan->tornBytes, "torn byte") +
-			                " at the end of its journal");
-		if (scan->badSlots > 0)
-			notes.push_back(cam.id + ": " + count(scan->badSlots, "unreadable record") +
-			                " inside its journal");
-		if (missing > 0)
-			notes.push_back(cam.id + ": " + count(missing, "journal record") +
-			                " without their frame on disk");
-		if (framesBytes > frameEnd)
-			notes.push_back(cam.id + ": " + count(framesBytes - frameEnd, "byte") +
-			                " of frame store that no record acknowledges");
+		auto files = readCameraFiles(dir, reader.manifest_.storage, cam, notes);
+		if (!files)
+			return std::unexpected(files.error());
 		TakeCamera rebuilt = cam;
-		statsFromJournal(kept, rebuilt);
+		statsFromJournal(files->records, rebuilt);
 		// A recorder that closed the take counted frames it could no longer
 		// journal (after a write error) as dropped: keep that count.
 		if (reader.manifest_.complete)
 			rebuilt.dropped = std::max(rebuilt.dropped, cam.dropped);
-		if (rewrite || scan->tornBytes > 0 || !sameStats(rebuilt, cam) ||
-		    framesBytes > frameEnd)
+		if (files->rewrite || files->journalKeep < files->journalFileBytes ||
+		    !sameStats(rebuilt, cam) || files->frameStoreKeep < files->frameStoreFileBytes)
 			needsRepair = true;
 		cam = rebuilt;
-		reader.journals_.push_back(std::move(kept));
+		reader.cameras_.push_back(std::move(*files));
 	}
 	// A take still being written disagrees with its manifest by nature: its
 	// statistics are rebuilt in memory and nothing is to repair.
@@ -189,7 +197,7 @@ Result<std::size_t> TakeReader::cameraIndex(std::string_view id) const
 std::vector<JournalRecord> TakeReader::frames(std::size_t camera) const
 {
 	std::vector<JournalRecord> out;
-	for (const auto &r : journals_[camera])
+	for (const auto &r : cameras_[camera].records)
 		if (r.kind == JournalKind::Frame)
 			out.push_back(r);
 	return out;
@@ -258,7 +266,7 @@ Result<std::vector<JournalRecord>> TakeReader::damagedFrames(std::size_t camera)
 	if (!in)
 		return makeError(ErrorCode::IoError, path.string() + ": cannot open");
 	std::vector<std::uint8_t> data;
-	for (const auto &r : journals_[camera]) {
+	for (const auto &r : cameras_[camera].records) {
 		if (r.kind != JournalKind::Frame)
 			continue;
 		data.resize(r.size);
@@ -302,29 +310,27 @@ Result<std::vector<std::string>> repairTake(const fs::path &dir)
 		const fs::path jPath = journalPath(dir, cam.id);
 		const fs::path fPath = framesPath(dir, cam.id, after.storage);
 		const std::size_t size = frameBytes(cam.format, cam.width, cam.height);
-		if (reader->journalRewrite_[i]) {
-			if (auto ok = rewriteJournal(jPath, reader->journalVersions_[i], size,
-			                             reader->journals_[i]);
+		const auto &files = reader->cameras_[i];
+		if (files.rewrite) {
+			if (auto ok = rewriteJournal(jPath, files.version, size, files.records);
 			    !ok)
 				return std::unexpected(ok.error());
 			changes.push_back(jPath.string() + ": rewritten with its " +
-			                  count(reader->journals_[i].size(), "readable record") +
+			                  count(files.records.size(), "readable record") +
 			                  " whose frames are on disk");
-		} else if (reader->journalKeep_[i] < reader->journalFileBytes_[i]) {
-			if (auto ok = truncateDurably(jPath, reader->journalKeep_[i]); !ok)
+		} else if (files.journalKeep < files.journalFileBytes) {
+			if (auto ok = truncateDurably(jPath, files.journalKeep); !ok)
 				return std::unexpected(ok.error());
 			changes.push_back(
 			        jPath.string() + ": trimmed " +
-			        count(reader->journalFileBytes_[i] - reader->journalKeep_[i],
-			              "torn byte"));
+			        count(files.journalFileBytes - files.journalKeep, "torn byte"));
 		}
-		if (reader->frameStoreKeep_[i] < reader->frameStoreFileBytes_[i]) {
-			if (auto ok = truncateDurably(fPath, reader->frameStoreKeep_[i]); !ok)
+		if (files.frameStoreKeep < files.frameStoreFileBytes) {
+			if (auto ok = truncateDurably(fPath, files.frameStoreKeep); !ok)
 				return std::unexpected(ok.error());
 			changes.push_back(
 			        fPath.string() + ": trimmed " +
-			        count(reader->frameStoreFileBytes_[i] - reader->frameStoreKeep_[i],
-			              "byte") +
+			        count(files.frameStoreFileBytes - files.frameStoreKeep, "byte") +
 			        " after the last acknowledged frame");
 		}
 		const std::uint64_t was =

@@ -387,14 +387,14 @@ public:
 	const std::string &recorder() const { return recorder_; }
 	/// \brief Whether camera \p camera's journal holds data checksums
 	/// (manifest version 2 and later).
-	bool hasChecksums(std::size_t camera) const { return journalVersions_[camera] >= 2; }
+	bool hasChecksums(std::size_t camera) const { return cameras_[camera].version >= 2; }
 	/// \brief Index of the camera named \p id.
 	/// \retval ErrorCode::NotFound No such camera; the message lists the ids.
 	Result<std::size_t> cameraIndex(std::string_view id) const;
 	/// \brief Journal records of camera \p camera (all kinds, in order).
 	const std::vector<JournalRecord> &journal(std::size_t camera) const
 	{
-		return journals_[camera];
+		return cameras_[camera].records;
 	}
 	/// \brief Frame records of camera \p camera (kind Frame only, in order).
 	std::vector<JournalRecord> frames(std::size_t camera) const;
@@ -422,20 +422,31 @@ public:
 private:
 	friend Result<std::vector<std::string>> repairTake(const std::filesystem::path &dir);
 
+	/// What open() found of one camera's journal and frame store.
+	struct CameraFiles {
+		std::vector<JournalRecord> records; ///< Those kept: each frame wholly on disk.
+		int version = 0; ///< The journal's format.
+		/// The journal must be rewritten (records left out inside it), or
+		/// only trimmed to journalKeep bytes; the frame store trimmed to
+		/// frameStoreKeep bytes.
+		bool rewrite = false;
+		std::uint64_t journalKeep = 0;
+		std::uint64_t journalFileBytes = 0;
+		std::uint64_t frameStoreKeep = 0;
+		std::uint64_t frameStoreFileBytes = 0;
+	};
+	/// Reads camera \p cam's files of the take in \p dir (frame store \p
+	/// storage); what disagrees with a whole take goes into \p notes.
+	static Result<CameraFiles> readCameraFiles(const std::filesystem::path &dir,
+	                                           const std::string &storage,
+	                                           const TakeCamera &cam,
+	                                           std::vector<std::string> &notes);
+
 	std::filesystem::path dir_;
 	TakeManifest manifest_;
-	std::vector<std::vector<JournalRecord>> journals_;
-	std::vector<int> journalVersions_;
+	std::vector<CameraFiles> cameras_;
 	std::string repairNote_;
 	std::string recorder_;
-	/// Per camera: the journal must be rewritten (records left out inside
-	/// it), or only trimmed to \c journalKeep_ bytes; the frame store
-	/// trimmed to \c frameStoreKeep_ bytes.
-	std::vector<bool> journalRewrite_;
-	std::vector<std::uint64_t> journalKeep_;
-	std::vector<std::uint64_t> frameStoreKeep_;
-	std::vector<std::uint64_t> journalFileBytes_;
-	std::vector<std::uint64_t> frameStoreFileBytes_;
 };
 
 /// \brief Who is recording the take in \p dir ("pid 123 on host"), or
