@@ -7,7 +7,7 @@ if(TS_HAVE_FFMPEG)
   list(APPEND TS_CORE_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
 endif()
 # Headers the project's own modules share but its users do not see
-# (internal/timeslice/core/internal/: the libav helpers).
+# (internal/timeslice/core/internal/: the libav helpers, writing whole buffers).
 add_library(timeslice_core_internal INTERFACE)
 target_include_directories(timeslice_core_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/internal)
 list(APPEND TS_CORE_PRIVATE_LIBS timeslice_core_internal)

@@ -25,9 +25,10 @@ add_custom_command(
 
 # The clip writers: image sequences through OpenImageIO; MP4, MOV and MKV
 # through FFmpeg, refused with a clear error in a build without it.
-set(TS_EFFECTS_PRIVATE_LIBS OpenGL::OpenGL OpenGL::EGL OpenImageIO::OpenImageIO)
+set(TS_EFFECTS_PRIVATE_LIBS OpenGL::OpenGL OpenGL::EGL OpenImageIO::OpenImageIO
+  timeslice_core_internal)
 if(TS_HAVE_FFMPEG)
-  list(APPEND TS_EFFECTS_PRIVATE_LIBS PkgConfig::TS_FFMPEG timeslice_core_internal)
+  list(APPEND TS_EFFECTS_PRIVATE_LIBS PkgConfig::TS_FFMPEG)
 endif()
 timeslice_add_library(timeslice_effects
   SRCS ${TS_EFFECTS_SRCS} ${embedded}

@@ -53,6 +53,7 @@
 
 #include "cli_common.h"
 #include "commands.h"
+#include "timeslice/capture/recorder.h"
 #include "timeslice/capture/source.h"
 #include "timeslice/core/image_io.h"
 #include "timeslice/core/take.h"
@@ -719,35 +720,6 @@ int runStills(const ImportArgs &args)
 using core::internal::av::errorText;
 using core::internal::av::InputPtr;
 
-/// Writes \p track as a 32-bit float WAV file.
-/// \todo A copy of the recorder's writeWav (capture/src/recorder.cpp), kept
-/// until capture exports that one.
-Result<void> writeWav(const fs::path &path, const capture::AudioTrack &track)
-{
-	std::ofstream out(path, std::ios::binary | std::ios::trunc);
-	auto u32 = [&](std::uint32_t v) { out.write(reinterpret_cast<const char *>(&v), 4); };
-	auto u16 = [&](std::uint16_t v) { out.write(reinterpret_cast<const char *>(&v), 2); };
-	const auto dataBytes = static_cast<std::uint32_t>(track.samples.size() * sizeof(float));
-	const auto channels = static_cast<std::uint16_t>(track.channels);
-	const auto rate = static_cast<std::uint32_t>(track.sampleRate);
-	out.write("RIFF", 4);
-	u32(36 + dataBytes);
-	out.write("WAVEfmt ", 8);
-	u32(16);
-	u16(3); // IEEE float
-	u16(channels);
-	u32(rate);
-	u32(rate * channels * 4);
-	u16(static_cast<std::uint16_t>(channels * 4));
-	u16(32);
-	out.write("data", 4);
-	u32(dataBytes);
-	out.write(reinterpret_cast<const char *>(track.samples.data()), dataBytes);
-	if (!out)
-		return makeError(ErrorCode::IoError, path.string() + ": cannot write audio");
-	return {};
-}
-
 /// What the video stream of a file is, before any frame is decoded.
 /// \todo The file backend opens the same stream (capture/backends/file);
 /// a probe exported by capture would serve both.
@@ -874,7 +846,7 @@ void importVideo(VideoCamera &cam, std::uint64_t maxFrames, const fs::path &came
 			               std::string("its sound was not kept: ") +
 			               track.error().message;
 		else if (track->channels > 0) {
-			if (auto ok = writeWav(cameraDir / "audio.wav", *track); !ok) {
+			if (auto ok = capture::writeWav(cameraDir / "audio.wav", *track); !ok) {
 				failed(ok.error());
 			} else {
 				cam.audioKept = true;

@@ -345,37 +345,6 @@ void writerLoop(CameraRun &cam, StopFlag &stop, const fs::path &takeDir, std::ui
 			writeFailed(cam, stop, failed, ok.error());
 }
 
-/// Writes \p track as a 32-bit float WAV file.
-Result<void> writeWav(const fs::path &path, const AudioTrack &track)
-{
-	std::ofstream out(path, std::ios::binary | std::ios::trunc);
-	auto u32 = [&](std::uint32_t v) { out.write(reinterpret_cast<const char *>(&v), 4); };
-	auto u16 = [&](std::uint16_t v) { out.write(reinterpret_cast<const char *>(&v), 2); };
-	const auto dataBytes = static_cast<std::uint32_t>(track.samples.size() * sizeof(float));
-	const auto channels = static_cast<std::uint16_t>(track.channels);
-	const auto rate = static_cast<std::uint32_t>(track.sampleRate);
-	out.write("RIFF", 4);
-	u32(36 + dataBytes);
-	out.write("WAVEfmt ", 8);
-	u32(16);
-	u16(3); // IEEE float
-	u16(channels);
-	u32(rate);
-	u32(rate * channels * 4);
-	u16(static_cast<std::uint16_t>(channels * 4));
-	u16(32);
-	out.write("data", 4);
-	u32(dataBytes);
-	out.write(reinterpret_cast<const char *>(track.samples.data()), dataBytes);
-	out.close(); // flushes: a full disk shows here, not before
-	if (!out) {
-		std::error_code ec;
-		fs::remove(path, ec); // never left half-written as if it were whole
-		return core::makeError(ErrorCode::IoError, path.string() + ": cannot write audio");
-	}
-	return {};
-}
-
 core::TakeManifest initialManifest(const Rig &rig, const fs::path &takeDir,
                                    const RecorderOptions &options)
 {
@@ -793,6 +762,36 @@ Result<TakeSummary> record(const Rig &rig, const fs::path &takeDir, const Record
 	if (auto ok = writer->writeManifest(manifest); !ok)
 		return std::unexpected(ok.error());
 	return TakeSummary { takeDir, manifest };
+}
+
+Result<void> writeWav(const fs::path &path, const AudioTrack &track)
+{
+	std::ofstream out(path, std::ios::binary | std::ios::trunc);
+	auto u32 = [&](std::uint32_t v) { out.write(reinterpret_cast<const char *>(&v), 4); };
+	auto u16 = [&](std::uint16_t v) { out.write(reinterpret_cast<const char *>(&v), 2); };
+	const auto dataBytes = static_cast<std::uint32_t>(track.samples.size() * sizeof(float));
+	const auto channels = static_cast<std::uint16_t>(track.channels);
+	const auto rate = static_cast<std::uint32_t>(track.sampleRate);
+	out.write("RIFF", 4);
+	u32(36 + dataBytes);
+	out.write("WAVEfmt ", 8);
+	u32(16);
+	u16(3); // IEEE float
+	u16(channels);
+	u32(rate);
+	u32(rate * channels * 4);
+	u16(static_cast<std::uint16_t>(channels * 4));
+	u16(32);
+	out.write("data", 4);
+	u32(dataBytes);
+	out.write(reinterpret_cast<const char *>(track.samples.data()), dataBytes);
+	out.close(); // flushes: a full disk shows here, not before
+	if (!out) {
+		std::error_code ec;
+		fs::remove(path, ec); // never left half-written as if it were whole
+		return core::makeError(ErrorCode::IoError, path.string() + ": cannot write audio");
+	}
+	return {};
 }
 
 } // namespace timeslice::capture

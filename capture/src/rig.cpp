@@ -6,7 +6,6 @@
 #include <cctype>
 #include <exception>
 #include <fstream>
-#include <set>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
@@ -201,17 +200,9 @@ std::string issue(const CameraConfig &cam, std::string_view field, const std::st
 	return cam.locate(field).prefix() + "camera '" + cam.id + "': " + what;
 }
 
-} // namespace
-
-core::Validation Rig::validate() const
+/// What is wrong with the rig's recording settings, into \p problems.
+void checkRecording(const RecordingSettings &recording, std::vector<std::string> &problems)
 {
-	std::vector<std::string> problems;
-	const SourceLocation fileOnly { file.string(), 0, 0 };
-	if (version != kVersion)
-		problems.push_back(fileOnly.prefix() + "rig version " + std::to_string(version) +
-		                   " is not supported");
-	if (cameras.empty())
-		problems.push_back(fileOnly.prefix() + "the rig has no cameras");
 	if (recording.codec != "raw" && recording.codec != "ffv1")
 		problems.push_back(recording.where.prefix() + "codec '" + recording.codec +
 		                   "' is unknown (raw, ffv1)");
@@ -230,71 +221,95 @@ core::Validation Rig::validate() const
 		problems.push_back(recording.where.prefix() + "sync_interval_ms " +
 		                   std::to_string(recording.syncIntervalMs) +
 		                   " is out of range (0 = every frame .. 10000)");
-	const auto backends = backendNames();
-	std::set<std::string> seen;
-	for (std::size_t i = 0; i < cameras.size(); ++i) {
-		const CameraConfig &cam = cameras[i];
-		if (cam.id.empty())
-			problems.push_back(cam.where.prefix() + "camera " + std::to_string(i) +
-			                   " has no id");
-		// The id names the camera's folder inside the take: a plain name
-		// (the take writer's rule), never a path out of the take.
-		const bool plainId =
-		        cam.id.size() <= 64 && cam.id != "." && cam.id != ".." &&
-		        std::all_of(cam.id.begin(), cam.id.end(), [](unsigned char c) {
-			        return std::isalnum(c) || c == '_' || c == '-' || c == '.';
-		        });
-		if (!cam.id.empty() && !plainId)
-			problems.push_back(issue(cam, "id",
-			                         "the id must be a plain folder name of at most 64 "
-			                         "letters, digits, '_', '-' or '.'"));
-		for (std::size_t k = 0; k < i; ++k)
-			if (cameras[k].id == cam.id) {
-				const SourceLocation &first = cameras[k].locate("id");
-				problems.push_back(issue(
-				        cam, "id",
-				        "duplicate camera id (first used" +
-				                (first.line
-				                         ? " at line " + std::to_string(first.line)
-				                         : std::string {}) +
-				                ")"));
-			}
-		if (std::find(backends.begin(), backends.end(), cam.backend) == backends.end()) {
-			std::string list;
-			for (const auto &b : backends)
-				list += (list.empty() ? "" : ", ") + b;
-			problems.push_back(issue(
-			        cam, "backend",
-			        cam.backend.empty() ? "no backend (known: " + list + ")"
-			                            : "unknown backend '" + cam.backend +
-			                                      "' (this build has: " + list + ")"));
+}
+
+/// What is wrong with camera \p i's id: none, not a plain folder name, or
+/// used by an earlier camera; into \p problems.
+void checkCameraId(const std::vector<CameraConfig> &cameras, std::size_t i,
+                   std::vector<std::string> &problems)
+{
+	const CameraConfig &cam = cameras[i];
+	if (cam.id.empty())
+		problems.push_back(cam.where.prefix() + "camera " + std::to_string(i) +
+		                   " has no id");
+	// The id names the camera's folder inside the take: a plain name (the
+	// take writer's rule), never a path out of the take.
+	const bool plainId = cam.id.size() <= 64 && cam.id != "." && cam.id != ".." &&
+	                     std::all_of(cam.id.begin(), cam.id.end(), [](unsigned char c) {
+		                     return std::isalnum(c) || c == '_' || c == '-' || c == '.';
+	                     });
+	if (!cam.id.empty() && !plainId)
+		problems.push_back(issue(cam, "id",
+		                         "the id must be a plain folder name of at most 64 "
+		                         "letters, digits, '_', '-' or '.'"));
+	for (std::size_t k = 0; k < i; ++k)
+		if (cameras[k].id == cam.id) {
+			const SourceLocation &first = cameras[k].locate("id");
+			problems.push_back(
+			        issue(cam, "id",
+			              "duplicate camera id (first used" +
+			                      (first.line ? " at line " + std::to_string(first.line)
+			                                  : std::string {}) +
+			                      ")"));
 		}
-		if (cam.width < 16 || cam.height < 16 || cam.width > 16384 || cam.height > 16384)
-			problems.push_back(issue(cam, "size",
-			                         "size " + std::to_string(cam.width) + "x" +
-			                                 std::to_string(cam.height) +
-			                                 " is out of range (16..16384 per side)"));
-		else if (cam.format == PixelFormat::BayerRggb8 && (cam.width % 2 || cam.height % 2))
-			problems.push_back(
-			        issue(cam, "size",
-			              "Bayer frames need an even width and height, not " +
-			                      std::to_string(cam.width) + "x" +
-			                      std::to_string(cam.height)));
-		if (!(cam.rate > 0 && cam.rate <= 1000))
-			problems.push_back(
-			        issue(cam, "rate",
-			              "rate " + std::to_string(cam.rate) +
-			                      " frames/s is out of range (0 < rate <= 1000)"));
-		if (!(cam.exposureUs >= 0 && cam.exposureUs <= 10'000'000))
-			problems.push_back(
-			        issue(cam, "exposure_us",
-			              "exposure " + std::to_string(cam.exposureUs) +
-			                      " us is out of range (0..10 s; 0 = device default)"));
-		if (!(cam.gain >= 0 && cam.gain <= 48))
-			problems.push_back(issue(cam, "gain",
-			                         "gain " + std::to_string(cam.gain) +
-			                                 " dB is out of range (0..48)"));
-		seen.insert(cam.id);
+}
+
+/// What is wrong with \p cam's backend (one of \p backends), size, rate,
+/// exposure and gain; into \p problems.
+void checkCameraSettings(const CameraConfig &cam, const std::vector<std::string> &backends,
+                         std::vector<std::string> &problems)
+{
+	if (std::find(backends.begin(), backends.end(), cam.backend) == backends.end()) {
+		std::string list;
+		for (const auto &b : backends)
+			list += (list.empty() ? "" : ", ") + b;
+		problems.push_back(issue(cam, "backend",
+		                         cam.backend.empty()
+		                                 ? "no backend (known: " + list + ")"
+		                                 : "unknown backend '" + cam.backend +
+		                                           "' (this build has: " + list + ")"));
+	}
+	if (cam.width < 16 || cam.height < 16 || cam.width > 16384 || cam.height > 16384)
+		problems.push_back(issue(cam, "size",
+		                         "size " + std::to_string(cam.width) + "x" +
+		                                 std::to_string(cam.height) +
+		                                 " is out of range (16..16384 per side)"));
+	else if (cam.format == PixelFormat::BayerRggb8 && (cam.width % 2 || cam.height % 2))
+		problems.push_back(issue(cam, "size",
+		                         "Bayer frames need an even width and height, not " +
+		                                 std::to_string(cam.width) + "x" +
+		                                 std::to_string(cam.height)));
+	if (!(cam.rate > 0 && cam.rate <= 1000))
+		problems.push_back(issue(cam, "rate",
+		                         "rate " + std::to_string(cam.rate) +
+		                                 " frames/s is out of range (0 < rate <= 1000)"));
+	if (!(cam.exposureUs >= 0 && cam.exposureUs <= 10'000'000))
+		problems.push_back(
+		        issue(cam, "exposure_us",
+		              "exposure " + std::to_string(cam.exposureUs) +
+		                      " us is out of range (0..10 s; 0 = device default)"));
+	if (!(cam.gain >= 0 && cam.gain <= 48))
+		problems.push_back(
+		        issue(cam, "gain",
+		              "gain " + std::to_string(cam.gain) + " dB is out of range (0..48)"));
+}
+
+} // namespace
+
+core::Validation Rig::validate() const
+{
+	std::vector<std::string> problems;
+	const SourceLocation fileOnly { file.string(), 0, 0 };
+	if (version != kVersion)
+		problems.push_back(fileOnly.prefix() + "rig version " + std::to_string(version) +
+		                   " is not supported");
+	if (cameras.empty())
+		problems.push_back(fileOnly.prefix() + "the rig has no cameras");
+	checkRecording(recording, problems);
+	const auto backends = backendNames();
+	for (std::size_t i = 0; i < cameras.size(); ++i) {
+		checkCameraId(cameras, i, problems);
+		checkCameraSettings(cameras[i], backends, problems);
 	}
 	if (problems.empty())
 		return {};

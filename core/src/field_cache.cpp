@@ -32,9 +32,12 @@
 #include <unistd.h>
 #include <xxhash.h>
 
+#include "timeslice/core/internal/file_io.h"
+
 namespace timeslice::core {
 
 namespace fs = std::filesystem;
+using internal::writeAll;
 using nlohmann::json;
 
 namespace {
@@ -190,22 +193,6 @@ std::string entryChecksum(int width, int height, const std::vector<float> &pixel
 }
 
 // ---------------------------------------------------------- file helpers
-
-bool writeAll(int fd, const std::uint8_t *data, std::size_t size, int &err)
-{
-	while (size > 0) {
-		const ssize_t n = ::write(fd, data, size);
-		if (n < 0) {
-			if (errno == EINTR)
-				continue;
-			err = errno;
-			return false;
-		}
-		data += n;
-		size -= static_cast<std::size_t>(n);
-	}
-	return true;
-}
 
 // Reads a whole file; ENOENT is reported as NotFound.
 Result<std::vector<unsigned char>> readWholeFile(const fs::path &path)

@@ -2,6 +2,8 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "io_internal.h"
 
+#include "timeslice/core/internal/file_io.h"
+
 #include <atomic>
 #include <cerrno>
 #include <cstring>
@@ -16,6 +18,30 @@ namespace timeslice::core::internal {
 
 namespace fs = std::filesystem;
 
+bool writeAll(int fd, const std::uint8_t *data, std::size_t size, int &err)
+{
+	while (size > 0) {
+		const ssize_t n = ::write(fd, data, size);
+		if (n < 0 && errno == EINTR)
+			continue;
+		if (n <= 0) {
+			err = n < 0 ? errno : EIO;
+			return false;
+		}
+		data += n;
+		size -= static_cast<std::size_t>(n);
+	}
+	return true;
+}
+
+int writeAllAndSync(int fd, const std::uint8_t *data, std::size_t size)
+{
+	int err = 0;
+	if (!writeAll(fd, data, size, err))
+		return err;
+	return ::fsync(fd) == 0 ? 0 : errno;
+}
+
 Result<void> writeTextAtomic(const fs::path &path, const std::string &text)
 {
 	const fs::path tmp = temporarySibling(path);
@@ -23,20 +49,8 @@ Result<void> writeTextAtomic(const fs::path &path, const std::string &text)
 	if (fd < 0)
 		return makeError(ErrorCode::IoError,
 		                 path.string() + ": cannot write (" + std::strerror(errno) + ")");
-	int err = 0;
-	std::size_t done = 0;
-	while (done < text.size()) {
-		const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-		if (n < 0 && errno == EINTR)
-			continue;
-		if (n <= 0) {
-			err = n < 0 ? errno : EIO;
-			break;
-		}
-		done += static_cast<std::size_t>(n);
-	}
-	if (err == 0 && ::fsync(fd) != 0)
-		err = errno;
+	int err = writeAllAndSync(fd, reinterpret_cast<const std::uint8_t *>(text.data()),
+	                          text.size());
 	::close(fd);
 	if (err != 0) {
 		std::error_code ec;

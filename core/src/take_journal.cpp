@@ -189,22 +189,6 @@ std::string errnoText(int err)
 	return std::system_category().message(err);
 }
 
-bool writeAll(int fd, const std::uint8_t *data, std::size_t size, int &err)
-{
-	while (size > 0) {
-		const ssize_t n = ::write(fd, data, size);
-		if (n < 0) {
-			if (errno == EINTR)
-				continue;
-			err = errno;
-			return false;
-		}
-		data += n;
-		size -= static_cast<std::size_t>(n);
-	}
-	return true;
-}
-
 Result<void> syncFolder(const fs::path &dir)
 {
 	const fs::path folder = dir.empty() ? fs::path(".") : dir;

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "timeslice/core/internal/file_io.h"
 #include "timeslice/core/result.h"
 #include "timeslice/core/take.h"
 
@@ -75,10 +76,6 @@ Result<JournalScan> scanJournal(const std::filesystem::path &path, std::size_t f
 
 /// \brief The system's text for \p err.
 std::string errnoText(int err);
-
-/// \brief Writes all of \p size bytes, retrying short writes and EINTR;
-/// \p err receives errno on failure.
-bool writeAll(int fd, const std::uint8_t *data, std::size_t size, int &err);
 
 /// \brief fsync()s the folder \p dir (so that names created, renamed or
 /// removed in it survive a power cut).

@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "clip_writer_internal.h"
+#include "timeslice/core/internal/file_io.h"
 
 namespace timeslice::effects {
 
@@ -262,20 +263,8 @@ core::Result<fs::path> stageText(const fs::path &path, const std::string &text)
 	if (fd < 0)
 		return makeError(ErrorCode::IoError,
 		                 path.string() + ": cannot write (" + std::strerror(errno) + ")");
-	int err = 0;
-	std::size_t done = 0;
-	while (done < text.size()) {
-		const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-		if (n < 0 && errno == EINTR)
-			continue;
-		if (n <= 0) {
-			err = n < 0 ? errno : EIO;
-			break;
-		}
-		done += static_cast<std::size_t>(n);
-	}
-	if (err == 0 && ::fsync(fd) != 0)
-		err = errno;
+	int err = core::internal::writeAllAndSync(
+	        fd, reinterpret_cast<const std::uint8_t *>(text.data()), text.size());
 	if (::close(fd) != 0 && err == 0)
 		err = errno;
 	if (err != 0) {

@@ -185,22 +185,9 @@ core::Result<BlendInput> pairInput(const cv::Mat &a, const cv::Mat &b, const cv:
 				return invalid("pair: validity mask " + std::to_string(i) +
 				               " must be CV_8UC1 of the image size, got " +
 				               describe(mask));
-			cv::Mat confidence =
-			        confidenceFromValidity(mask, options.invalidConfidence);
-			if (confidence.empty())
-				confidence = cv::Mat(a.size(), CV_32F, cv::Scalar(1.0));
-			cv::Mat field = flow.clone();
-			for (int y = 0; y < field.rows; ++y) {
-				auto *f = field.ptr<cv::Vec2f>(y);
-				float *c = confidence.ptr<float>(y);
-				for (int x = 0; x < field.cols; ++x)
-					if (!std::isfinite(f[x][0]) || !std::isfinite(f[x][1])) {
-						f[x] = cv::Vec2f(0.0f, 0.0f);
-						c[x] = 0.0f;
-					}
-			}
-			input.fields[i][1 - i] = field;
-			input.confidence[i] = confidence;
+			RenderableField r = renderableField(flow, mask, options.invalidConfidence);
+			input.fields[i][1 - i] = std::move(r.field);
+			input.confidence[i] = std::move(r.confidence);
 		}
 		return input;
 	} catch (const cv::Exception &e) {

@@ -2,34 +2,11 @@
 // Copyright (C) 2026 The Timeslice authors
 #include "timeslice/effects/lattice_view.h"
 
-#include <cmath>
+#include <utility>
 
 #include "timeslice/effects/confidence.h"
 
 namespace timeslice::effects {
-
-namespace {
-
-/// A field with NaN entries zeroed and its validity as confidence.
-void cleanField(const cv::Mat &flow, const cv::Mat &valid, const RenderOptions &options,
-                cv::Mat &field, cv::Mat &confidence)
-{
-	// Every pixel gets a confidence of its own here: a NaN's is zeroed below.
-	confidence = valid.empty() ? cv::Mat(flow.size(), CV_32F, cv::Scalar(1.0))
-	                           : confidenceFromValidity(valid, options.invalidConfidence);
-	field = flow.clone();
-	for (int y = 0; y < field.rows; ++y) {
-		auto *f = field.ptr<cv::Vec2f>(y);
-		float *c = confidence.ptr<float>(y);
-		for (int x = 0; x < field.cols; ++x)
-			if (!std::isfinite(f[x][0]) || !std::isfinite(f[x][1])) {
-				f[x] = cv::Vec2f(0.0f, 0.0f);
-				c[x] = 0.0f;
-			}
-	}
-}
-
-} // namespace
 
 core::Result<BlendInput> sampleInput(const core::LatticeFields &fields,
                                      const core::LatticeSample &sample, bool solveMissing,
@@ -50,17 +27,20 @@ core::Result<BlendInput> sampleInput(const core::LatticeFields &fields,
 			auto pair = fields.fields(sample.nodes[i], sample.nodes[j], solveMissing);
 			if (!pair)
 				return std::unexpected(pair.error());
-			cv::Mat confidence[2];
-			cleanField(pair->flowAToB, pair->validA, options, input.fields[i][j],
-			           confidence[0]);
-			cleanField(pair->flowBToA, pair->validB, options, input.fields[j][i],
-			           confidence[1]);
-			for (int k = 0; k < 2; ++k) {
-				cv::Mat &target = input.confidence[k == 0 ? i : j];
+			RenderableField ab = renderableField(pair->flowAToB, pair->validA,
+			                                     options.invalidConfidence);
+			RenderableField ba = renderableField(pair->flowBToA, pair->validB,
+			                                     options.invalidConfidence);
+			input.fields[i][j] = std::move(ab.field);
+			input.fields[j][i] = std::move(ba.field);
+			// An image's confidence is the least any of its fields gives it.
+			for (auto [node, confidence] :
+			     { std::pair { i, &ab.confidence }, std::pair { j, &ba.confidence } }) {
+				cv::Mat &target = input.confidence[node];
 				if (target.empty())
-					target = confidence[k];
+					target = *confidence;
 				else
-					cv::min(target, confidence[k], target);
+					cv::min(target, *confidence, target);
 			}
 		}
 	return input;

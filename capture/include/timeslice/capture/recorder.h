@@ -100,4 +100,10 @@ struct TakeSummary {
 Result<TakeSummary> record(const Rig &rig, const std::filesystem::path &takeDir,
                            const RecorderOptions &options);
 
+/// \brief Writes \p track as a 32-bit float WAV file at \p path (how a
+/// take keeps a camera's sound, <camera>/audio.wav).
+/// \retval ErrorCode::IoError The file cannot be written whole (a full disk
+///         shows when it is closed); nothing is left at \p path.
+Result<void> writeWav(const std::filesystem::path &path, const AudioTrack &track);
+
 } // namespace timeslice::capture
