@@ -44,15 +44,26 @@ struct PyramidLevel {
 /// thread does never depends on how many threads there are.
 constexpr int kStripeRows = 32;
 
+// The two inner loops are built for AVX2 and for any x86-64, chosen at load
+// time by an ifunc resolver. ThreadSanitizer instruments that resolver, and
+// the dynamic loader runs it before TSan's runtime is up (every program
+// crashed at start-up), so a TSan build keeps one version.
+#if defined(__SANITIZE_THREAD__)
+#define TS_CLONES
+#else
+#define TS_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
+
 /// Fluxes across n edges joining pixels a[x] and b[x] (two field planes and
 /// the guide): f = g(s) (d_b - d_a) with s^2 = min(|d_b - d_a|^2 / kf^2,
 /// (I_b - I_a)^2 / ki^2), g(s) = 1 / (1 + s^2). Taking the min of the two
 /// normalised squared gradients is the min of the gradients, and it leaves a
 /// single division per edge.
-__attribute__((target_clones("avx2", "default"))) void
-edgeFluxes(const float *__restrict au, const float *__restrict av, const float *__restrict ag,
-           const float *__restrict bu, const float *__restrict bv, const float *__restrict bg,
-           float *__restrict fu, float *__restrict fv, int n, float invKf2, float invKi2)
+TS_CLONES void edgeFluxes(const float *__restrict au, const float *__restrict av,
+                          const float *__restrict ag, const float *__restrict bu,
+                          const float *__restrict bv, const float *__restrict bg,
+                          float *__restrict fu, float *__restrict fv, int n, float invKf2,
+                          float invKi2)
 {
 	for (int x = 0; x < n; ++x) {
 		const float du = bu[x] - au[x], dv = bv[x] - av[x], di = bg[x] - ag[x];
@@ -65,9 +76,9 @@ edgeFluxes(const float *__restrict au, const float *__restrict av, const float *
 
 /// One explicit step of one row of one plane: out = c + dt * (net flux), the
 /// horizontal fluxes h padded by one zero at each end.
-__attribute__((target_clones("avx2", "default"))) void
-updateRow(const float *__restrict c, const float *__restrict h, const float *__restrict up,
-          const float *__restrict down, float *__restrict out, int cols, float dt)
+TS_CLONES void updateRow(const float *__restrict c, const float *__restrict h,
+                         const float *__restrict up, const float *__restrict down,
+                         float *__restrict out, int cols, float dt)
 {
 	for (int x = 0; x < cols; ++x)
 		out[x] = c[x] + dt * ((h[x + 1] - h[x]) + (down[x] - up[x]));

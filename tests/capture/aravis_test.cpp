@@ -114,6 +114,16 @@ protected:
 
 } // namespace
 
+// The GigE fake's stream, which runs over the loopback in real time, stalls
+// under ThreadSanitizer (16 of 500 frames in 20 s): its timing-bound tests
+// run in the other two builds; the in-process fake runs in all three.
+#if defined(__SANITIZE_THREAD__)
+#define SKIP_UNDER_THREAD_SANITIZER()                                                              \
+	GTEST_SKIP() << "the GigE fake's real-time stream stalls under ThreadSanitizer"
+#else
+#define SKIP_UNDER_THREAD_SANITIZER() (void)0
+#endif
+
 TEST_F(Aravis, InProcessFakeCameraRecords)
 {
 	Rig rig;
@@ -154,6 +164,7 @@ TEST_F(Aravis, CapabilitiesAndBadRequests)
 
 TEST_F(Aravis, GigEFakeOnLoopbackTwentySecondsEveryFrame)
 {
+	SKIP_UNDER_THREAD_SANITIZER();
 	if (!fs::exists(kFakeTool))
 		GTEST_SKIP() << kFakeTool << " is not installed (Debian package aravis-tools-cli)";
 	FakeGigECamera fake;
@@ -186,6 +197,7 @@ TEST_F(Aravis, GigEFakeOnLoopbackTwentySecondsEveryFrame)
 
 TEST_F(Aravis, AKilledCameraIsLostWhileTheOthersGoOn)
 {
+	SKIP_UNDER_THREAD_SANITIZER();
 	if (!fs::exists(kFakeTool))
 		GTEST_SKIP() << kFakeTool << " is not installed (Debian package aravis-tools-cli)";
 	FakeGigECamera fake;

@@ -268,6 +268,11 @@ TEST_F(Recorder, AStopRequestEndsAPacedTakeWithStatus)
 
 TEST_F(Recorder, AWriteErrorStopsTheTakeCleanly)
 {
+#if defined(__SANITIZE_THREAD__)
+	// The child of a process with threads cannot start its own under
+	// ThreadSanitizer ("dup thread with used id"); the other two builds run it.
+	GTEST_SKIP() << "ThreadSanitizer does not support threads in a forked child";
+#endif
 	// A child whose files may not grow past 1 MB: writes fail with EFBIG as
 	// they would with ENOSPC on a full disk.
 	std::string text = timeslice::test::smallVirtualRig(2, "bgr8");
