@@ -35,7 +35,7 @@ namespace {
 const fs::path kCorpus = TS_BAD_INPUT_DIR;
 // The cache entry that `lattice render --s 0.5 --t 0.03` of the base take
 // reads first (the pair left#1 -> right#0).
-const std::string kFieldEntry = "fields/7a/7a8d2ef4b5dba86e20e6a5862977dc6a.exr";
+const std::string kFieldEntry = "fields/1c/1ca6ced8e1e2d4a592078fd9eb15a570.exr";
 
 /// One run of the CLI on one bad file.
 struct Case {
